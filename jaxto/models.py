@@ -1,0 +1,62 @@
+"""The physical models of the paper: object, contact geometry, cd-DS force transmission, impact relations."""
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+GRAVITY = 9.81
+FRICTION_EPS = 0.01     # m/s, smoothing of the rolling-friction direction
+MU_CONTACT = 0.5        # friction pyramid coefficient at the contact
+
+
+def contact_normal(params):
+    """Unit vector opposite the object's initial velocity: the direction the end-effector pushes."""
+    v = params["initial"]["velocity"]
+    return -v / jnp.linalg.norm(v)
+
+
+def tangents(n):
+    """Two unit vectors orthogonal to n (for ν = 3; the first one alone for ν = 2)."""
+    dim = n.shape[0]
+    if dim == 1:
+        return jnp.zeros((0, 1))
+    if dim == 2:
+        return jnp.array([[-n[1], n[0]]])
+    ref = jnp.where(jnp.abs(n[2]) < 0.9, jnp.array([0.0, 0.0, 1.0]), jnp.array([1.0, 0.0, 0.0]))
+    t1 = jnp.cross(ref, n)
+    t1 = t1 / jnp.linalg.norm(t1)
+    return jnp.stack([t1, jnp.cross(n, t1)])
+
+
+def contact_point(y, params):
+    """g(y) = y − b n: the point of the object's face the end-effector touches."""
+    return y - params["object"]["half_size"] * contact_normal(params)
+
+
+def signed_distance(c, y, params):
+    """d(c, y) = −n·(c − y) − b, positive when the end-effector is clear of the object."""
+    n = contact_normal(params)
+    return -(c - y) @ n - params["object"]["half_size"]
+
+
+def object_acceleration(yd, f, in_contact, params):
+    """a = k f / M − μ_r g ẏ / sqrt(|ẏ|² + ε²); broadcasts over leading knot axes."""
+    M = params["object"]["mass"]
+    mu = params["object"]["rolling_friction"]
+    speed = jnp.sqrt(jnp.sum(yd**2, axis=-1, keepdims=True) + FRICTION_EPS**2)
+    return in_contact[..., None] * f / M - mu * GRAVITY * yd / speed
+
+
+def cdds_rate(f, fdot, alpha, f_desired):
+    """φ = α² (f_d − f) − 2 α ḟ: the critically damped force transmission (cd-DS)."""
+    a = alpha[..., None]
+    return a**2 * (f_desired - f) - 2.0 * a * fdot
+
+
+def stiffness(alpha, mass):
+    """K = M α² (the impact model matched to the cd-DS)."""
+    return mass * alpha**2
+
+
+def damping(stiffness_, mass):
+    """B = 2 sqrt(M K): critical damping."""
+    return 2.0 * jnp.sqrt(mass * stiffness_)

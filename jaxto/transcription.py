@@ -1,0 +1,175 @@
+"""Direct transcription of the multi-mode problem (DESIGN.md, "The canonical formulation").
+
+Decision vector x = [knots (N+1, 7, ν) flattened, ΔT per phase, α per contact stage].  The
+seven knot quantities are y, ẏ, c, ċ, c̈, f, ḟ.  Every function here is pure JAX of
+(x, params) and vectorised over knots; the knot tables come from the static Structure.
+"""
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+from . import models
+from .phases import CONTACT, Structure
+
+FIELDS = ("y", "yd", "c", "cd", "cdd", "f", "fd")
+
+
+class Transcription:
+    """The NLP of one Structure: objective, eq (= 0), ineq (≤ 0), bounds and a first guess."""
+
+    def __init__(self, structure: Structure):
+        self.s = structure
+        s = structure
+        self.nu = s.dim
+        self.n_knot_vars = s.n_knots * len(FIELDS) * s.dim
+        self.n = self.n_knot_vars + s.n_phases + len(s.stages)
+        self._free_seg = s.segments("free")
+        self._trans_seg = s.segments("transition")
+        self._contact_seg = s.segments("contact")
+        self._free_knot = s.knots("free")
+        self._contact_knot = s.knots("contact")
+        self._first_contact = s.knots("first_contact")
+        self._handover = s.knots("handover")
+        self._in_contact = (s.knot_mode == CONTACT).astype(float)
+        self._seg_phase = s.segment_phase
+        self.aware = s.method == "aware"
+
+    # --- layout ---------------------------------------------------------------------------
+    def unpack(self, x):
+        s = self.s
+        k = x[: self.n_knot_vars].reshape(s.n_knots, len(FIELDS), self.nu)
+        out = {name: k[:, i] for i, name in enumerate(FIELDS)}
+        out["dt"] = x[self.n_knot_vars: self.n_knot_vars + s.n_phases]
+        out["alpha"] = x[self.n_knot_vars + s.n_phases:]
+        return out
+
+    def pack(self, z):
+        knots = jnp.stack([z[name] for name in FIELDS], axis=1).ravel()
+        return jnp.concatenate([knots, z["dt"], z["alpha"]])
+
+    def step_lengths(self, z):
+        """h_i of every segment."""
+        return z["dt"][self._seg_phase]
+
+    def acceleration(self, z, params):
+        return models.object_acceleration(z["yd"], z["f"], jnp.asarray(self._in_contact), params)
+
+    # --- cost -----------------------------------------------------------------------------
+    def objective(self, x, params):
+        z = self.unpack(x)
+        w = params["cost"]
+        h = self.step_lengths(z)
+        sq = lambda v: jnp.sum(v**2, axis=-1)
+        trap = lambda v: jnp.sum(h / 2 * (sq(v[:-1]) + sq(v[1:])))
+        stage_sign = -jnp.asarray(self.s.stages, dtype=float)
+        n_p = jnp.asarray([p.knots for p in self.s.phases], dtype=float)
+        return (w["alpha"] * jnp.sum(stage_sign * z["alpha"])
+                + w["acceleration"] * trap(z["cdd"])
+                + w["force"] * trap(z["f"])
+                + w["duration"] * jnp.sum(n_p * z["dt"]))
+
+    # --- equalities -----------------------------------------------------------------------
+    def eq(self, x, params):
+        z = self.unpack(x)
+        nrm = models.contact_normal(params)
+        h = self.step_lengths(z)[:, None]
+        y, yd, c, cd, cdd, f, fd = (z[k] for k in FIELDS)
+        a = self.acceleration(z, params)
+        rows = [
+            # object dynamics, every segment
+            y[1:] - y[:-1] - h / 2 * (yd[:-1] + yd[1:]),
+            yd[1:] - yd[:-1] - h / 2 * (a[:-1] + a[1:]),
+        ]
+        i = self._free_seg
+        rows += [c[i + 1] - c[i] - h[i] / 2 * (cd[i] + cd[i + 1]),
+                 cd[i + 1] - cd[i] - h[i] / 2 * (cdd[i] + cdd[i + 1])]
+        i = self._trans_seg
+        rows += [c[i + 1] - c[i] - h[i] * cd[i]]
+        if self.aware:
+            i = self._contact_seg
+            alpha = z["alpha"][self.s.segment_alpha_index[i]]
+            fdes = params["force"]["desired"][self.s.segment_force_index[i]][:, None] * nrm
+            phi0 = models.cdds_rate(f[i], fd[i], alpha, fdes)
+            phi1 = models.cdds_rate(f[i + 1], fd[i + 1], alpha, fdes)
+            rows += [f[i + 1] - f[i] - h[i] / 2 * (fd[i] + fd[i + 1]),
+                     fd[i + 1] - fd[i] - h[i] / 2 * (phi0 + phi1)]
+            rows += [f[self._first_contact], fd[self._first_contact]]
+        else:
+            rows += [fd]
+        j = self._free_knot
+        rows += [f[j], fd[j]] if self.aware else [f[j]]
+        j = self._contact_knot
+        rows += [c[j] - models.contact_point(y[j], params), cd[j] - yd[j], cdd[j] - a[j]]
+        rows += [yd[self._handover]]
+        ini = params["initial"]
+        rows += [y[0] - ini["position"], yd[0] - ini["velocity"], c[0] - ini["ee_position"], cd[0]]
+        goal = params["goal"]
+        if self.s.goal_velocity:
+            rows += [yd[-1] - goal["velocity"]]
+        if self.s.goal_position:
+            rows += [y[-1] - goal["position"]]
+        return jnp.concatenate([r.ravel() for r in rows])
+
+    # --- inequalities ---------------------------------------------------------------------
+    def ineq(self, x, params):
+        z = self.unpack(x)
+        nrm = models.contact_normal(params)
+        y, c, cd, f = z["y"], z["c"], z["cd"], z["f"]
+        rob = params["robot"]
+        i = self._trans_seg
+        jump = cd[i + 1] - cd[i]
+        rows = [jump - rob["velocity_jump"], -jump - rob["velocity_jump"]]
+        j = self._free_knot
+        rows += [-models.signed_distance(c[j], y[j], params)]
+        j = self._contact_knot
+        fn = f[j] @ nrm
+        rows += [-fn, fn - rob["max_force"]]
+        t = models.tangents(nrm)
+        if t.shape[0]:
+            ft = f[j] @ t.T                                          # (k, ν-1)
+            signs = jnp.asarray(_sign_patterns(t.shape[0]))          # (2^(ν-1), ν-1)
+            rows += [ft @ signs.T - models.MU_CONTACT * fn[:, None]]
+        return jnp.concatenate([r.ravel() for r in rows])
+
+    # --- bounds and first guess -----------------------------------------------------------
+    def bounds(self, params):
+        s, nu = self.s, self.nu
+        inf = jnp.full((s.n_knots, len(FIELDS), nu), jnp.inf)
+        lo, hi = -inf, inf
+        rob = params["robot"]
+        ci, ai = FIELDS.index("c"), FIELDS.index("cdd")
+        lo = lo.at[:, ci].set(rob["workspace_lo"]).at[:, ai].set(-rob["max_acceleration"])
+        hi = hi.at[:, ci].set(rob["workspace_hi"]).at[:, ai].set(rob["max_acceleration"])
+        t, fa = params["timing"]["dt"], params["force"]["alpha"]
+        na = len(s.stages)
+        lower = jnp.concatenate([lo.ravel(), jnp.full(s.n_phases, t[0]), jnp.full(na, fa[0])])
+        upper = jnp.concatenate([hi.ravel(), jnp.full(s.n_phases, t[1]), jnp.full(na, fa[1])])
+        return lower, upper
+
+    def initial_guess(self, params):
+        """The object coasting at ẏ_0, the end-effector resting at c_0, ΔT = 0.05 s, α = 5."""
+        s = self.s
+        ini = params["initial"]
+        dt0 = jnp.full(s.n_phases, 0.05)
+        t = jnp.concatenate([jnp.zeros(1), jnp.cumsum(dt0[s.segment_phase])])[:, None]
+        zeros = jnp.zeros((s.n_knots, self.nu))
+        z = {"y": ini["position"] + t * ini["velocity"], "yd": zeros + ini["velocity"],
+             "c": zeros + ini["ee_position"], "cd": zeros, "cdd": zeros, "f": zeros, "fd": zeros,
+             "dt": dt0, "alpha": jnp.full(len(s.stages), 5.0)}
+        return self.pack(z)
+
+    def typical_scale(self, params):
+        """Typical magnitude of each variable, for the solver's variable scaling."""
+        s, nu = self.s, self.nu
+        v0 = jnp.linalg.norm(params["initial"]["velocity"])
+        fmag = jnp.max(params["force"]["desired"]) if s.force_stages else 1.0
+        amax = params["robot"]["max_acceleration"]
+        per = jnp.stack([1.0, v0, 1.0, v0, amax, fmag, 10.0 * fmag])
+        knots = jnp.broadcast_to(per[None, :, None], (s.n_knots, len(FIELDS), nu)).ravel()
+        return jnp.concatenate([knots, jnp.full(s.n_phases, 0.05), jnp.full(len(s.stages), 5.0)])
+
+
+def _sign_patterns(k):
+    """All ± combinations of k tangent components: the facets of a 2^k-sided pyramid."""
+    return np.array(np.meshgrid(*[[-1.0, 1.0]] * k, indexing="ij")).reshape(k, -1).T

@@ -1,0 +1,1 @@
+"""MuJoCo MJX simulation of plans (plans arrive as plain arrays; never imports jaxto)."""

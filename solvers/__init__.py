@@ -1,0 +1,62 @@
+"""Generic NLP machinery: an SQP method on sparse JAX derivatives, with OSQP subproblems.
+
+    solve(objective, x0, *, eq=None, ineq=None, lower=None, upper=None, params=None, options=None)
+
+objective(x, params) → scalar; eq(x, params) = 0; ineq(x, params) ≤ 0; lower ≤ x ≤ upper.
+Knows nothing of robots.
+"""
+from __future__ import annotations
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .nlp import ScaledNLP  # noqa: E402
+from .result import STATUSES, Result  # noqa: E402
+from .sqp import SQP  # noqa: E402
+
+__all__ = ["solve", "Result", "STATUSES", "ScaledNLP", "SQP"]
+
+
+def solve(objective, x0, *, eq=None, ineq=None, lower=None, upper=None, params=None, options=None) -> Result:
+    """Solve the NLP from x0 by SQP.  options: ``scale`` (typical |x|, default 1), ``qp`` ("osqp"),
+    ``max_iterations``, ``feasibility_tol``, ``stationarity_tol``, ``verbose``."""
+    options = dict(options or {})
+    qp = options.pop("qp", "osqp")
+    if qp != "osqp":
+        raise ValueError(f"options['qp']: unknown QP back-end {qp!r} (available: 'osqp')")
+    x0 = jnp.asarray(x0, dtype=jnp.float64)
+    if x0.ndim != 1:
+        raise ValueError(f"x0: expected a 1-D array, got shape {x0.shape}")
+    n = x0.shape[0]
+    lower = np.full(n, -np.inf) if lower is None else np.broadcast_to(np.asarray(lower, float), (n,))
+    upper = np.full(n, np.inf) if upper is None else np.broadcast_to(np.asarray(upper, float), (n,))
+    if np.any(lower > upper):
+        raise ValueError(f"lower/upper: lower > upper at index {int(np.argmax(lower > upper))}")
+    scale = np.broadcast_to(np.asarray(options.pop("scale", 1.0), float), (n,))
+    if np.any(scale <= 0) or not np.all(np.isfinite(scale)):
+        raise ValueError("options['scale']: must be finite and positive")
+    nlp = ScaledNLP(objective, eq, ineq, n, params, scale, x0)
+    return run(SQP(nlp, lower, upper, params, options), x0)
+
+
+def run(sqp: SQP, x0) -> Result:
+    """Run a built SQP from x0 and package the result in the problem's own units."""
+    st = sqp.run(x0)
+    nlp = sqp.nlp
+    s = np.asarray(nlp.s)
+    es, is_ = (np.asarray(nlp.eq_scale), np.asarray(nlp.in_scale))
+    mult = {"eq": st["le"] * es / nlp.obj_scale, "ineq": st["li"] * is_ / nlp.obj_scale,
+            "bounds": _scatter(st["lb"], sqp.bounded, nlp.n) / s / nlp.obj_scale}
+    return Result(x=s * st["z"], objective=float(st["d"]["f"]) / nlp.obj_scale, status=st["status"],
+                  iterations=st["it"], constraint_violation=st["viol"], kkt_residual=st["stat"],
+                  multipliers=mult, info={"complementarity": st["comp"], "penalty": st["nu"]})
+
+
+def _scatter(v, idx, n):
+    out = np.zeros(n)
+    out[idx] = v
+    return out

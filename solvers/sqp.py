@@ -1,0 +1,233 @@
+"""A sequential quadratic programming method on a ScaledNLP, with OSQP subproblems.
+
+Each iteration: sparse derivatives from JAX; P = exact Lagrangian Hessian + δI (inertia
+control); a QP for the step; an l1-merit backtracking line search with a second-order
+correction against the Maratos effect; multipliers from the polished QP.  When the QP is
+infeasible the step comes from the elastic QP (slacks penalised by the merit weight ν); a
+point where the elastic steps no longer reduce the violation, whatever ν, is reported
+"infeasible".  The object follows the init/step/terminate pattern; state is a dict.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .active_set import ActiveSetPolish
+from .convexify import Ladder
+from .elastic import ElasticQP
+from .qp_osqp import OSQPBackend, QPSolution
+
+DEFAULTS = dict(max_iterations=200, feasibility_tol=1e-8, stationarity_tol=1e-6,
+                complementarity_tol=1e-6, armijo=1e-4, max_backtracks=12, nu_max=1e8,
+                stall_iterations=6, verbose=False)
+
+
+class SQP:
+    def __init__(self, nlp, lower, upper, params, options=None):
+        self.o = {**DEFAULTS, **(options or {})}
+        self.nlp, self.params = nlp, params
+        s = np.asarray(nlp.s)
+        self.lo, self.hi = np.asarray(lower) / s, np.asarray(upper) / s
+        self.bounded = np.flatnonzero(np.isfinite(self.lo) | np.isfinite(self.hi))
+        n, me, mi, nb = nlp.n, nlp.m_eq, nlp.m_in, len(self.bounded)
+        self.sizes = (n, me, mi, nb)
+        a_rows = np.concatenate([nlp.je.rows, me + nlp.ji.rows, me + mi + np.arange(nb)])
+        a_cols = np.concatenate([nlp.je.cols, nlp.ji.cols, self.bounded])
+        self.qp = OSQPBackend(nlp.h.rows, nlp.h.cols, a_rows, a_cols, n, me + mi + nb)
+        self.elastic = ElasticQP(nlp.h.rows, nlp.h.cols, nlp.je, nlp.ji, self.bounded, n)
+        self._diag = np.flatnonzero(nlp.h.rows == nlp.h.cols)
+        self.convex = Ladder()
+        self.polish = ActiveSetPolish(nlp.h.rows, nlp.h.cols, self.qp.A, n, me + mi + nb, me)
+        self._derivs = nlp.derivatives_jit
+        self._values = nlp.values_jit
+        eq_scale, in_scale = np.asarray(nlp.eq_scale), np.asarray(nlp.in_scale)
+        self._unscale = (eq_scale, in_scale)
+
+    # --- measures -------------------------------------------------------------------------
+    def violation(self, ce, ci, z=None):
+        """Max violation of the constraints in the problem's own units (bounds included)."""
+        es, is_ = self._unscale
+        v = max(np.max(np.abs(ce) / es, initial=0.0), np.max(np.maximum(ci, 0) / is_, initial=0.0))
+        if z is not None:
+            s = np.asarray(self.nlp.s)
+            v = max(v, np.max(np.maximum(self.lo - z, 0) * s, initial=0.0),
+                    np.max(np.maximum(z - self.hi, 0) * s, initial=0.0))
+        return float(v)
+
+    @staticmethod
+    def l1(ce, ci):
+        return float(np.sum(np.abs(ce)) + np.sum(np.maximum(ci, 0)))
+
+    def kkt(self, z, d, le, li, lb):
+        """Scaled stationarity and complementarity at z with multipliers (le, li, lb)."""
+        n, me, mi, nb = self.sizes
+        r = d["g"].copy()
+        np.add.at(r, self.nlp.je.cols, d["je"] * le[self.nlp.je.rows])
+        np.add.at(r, self.nlp.ji.cols, d["ji"] * li[self.nlp.ji.rows])
+        r[self.bounded] += lb
+        s_d = max(100.0, (np.sum(np.abs(le)) + np.sum(np.abs(li)) + np.sum(np.abs(lb)))
+                  / max(1, me + mi + nb)) / 100.0
+        stat = float(np.max(np.abs(r), initial=0.0) / s_d)
+        zb = z[self.bounded]
+        gap = np.where(lb > 0, self.hi[self.bounded] - zb, zb - self.lo[self.bounded])
+        comp = max(np.max(np.abs(li * d["ci"]), initial=0.0),
+                   np.max(np.abs(lb) * np.minimum(np.abs(gap), 1e20), initial=0.0),
+                   np.max(-li, initial=0.0))
+        return stat, float(comp / s_d)
+
+    # --- the method ------------------------------------------------------------------------
+    def init(self, x0):
+        n, me, mi, nb = self.sizes
+        z = np.clip(np.asarray(x0, float) / np.asarray(self.nlp.s), self.lo, self.hi)
+        return dict(z=z, le=np.zeros(me), li=np.zeros(mi), lb=np.zeros(nb), nu=1.0, it=0,
+                    status=None, stall=0, best=np.inf, d=None, qp_y=None, qp_x=None)
+
+    def _evaluate(self, st):
+        d = self._derivs(st["z"], st["le"], st["li"], self.params)
+        st["d"] = {k: np.asarray(v) for k, v in d.items()}
+        d = st["d"]
+        st["viol"] = self.violation(d["ce"], d["ci"], st["z"])
+        st["stat"], st["comp"] = self.kkt(st["z"], d, st["le"], st["li"], st["lb"])
+
+    def terminate(self, st):
+        o = self.o
+        if st["status"] is not None:
+            return True
+        if st["d"] is None:
+            self._evaluate(st)
+        if (st["viol"] <= o["feasibility_tol"] and st["stat"] <= o["stationarity_tol"]
+                and st["comp"] <= o["complementarity_tol"]):
+            st["status"] = "converged"
+        elif st["it"] >= o["max_iterations"]:
+            st["status"] = "max_iterations"
+        return st["status"] is not None
+
+    def _subproblem(self, st, d, a_data, l, u):
+        """(step, elastic?): the exact-Hessian QP on the last working set if it still holds,
+        else OSQP on the convexified QP (its active set polished), else the elastic QP."""
+        exact = None
+        if st.get("working") is not None:
+            exact = self.polish(d["h"], d["g"], a_data, l, u, st["working"])
+        sol = None
+        if exact is None:
+            p_data = self._convex_hessian(d["h"])
+            sol = self.qp.solve(d["g"], l, u, p_data, a_data, st["qp_x"], st["qp_y"])
+            if sol.status in ("infeasible", "failed"):
+                st["working"] = None
+                sol = self.elastic.solve(p_data, d, l, u, st["nu"])
+                return (None if sol.status == "failed" else sol), True
+            st["qp_x"], st["qp_y"] = sol.x, sol.y
+            exact = self.polish(d["h"], d["g"], a_data, l, u, self.polish.guess(a_data, l, u, sol.x, sol.y))
+        st["polished"] = exact is not None
+        st["working"] = None if exact is None else exact[2]
+        if exact is None:
+            return sol, False
+        return QPSolution(exact[0], exact[1], "solved", True, 0), False
+
+    def _convex_hessian(self, h):
+        h = np.array(h, dtype=float)
+
+        def build(delta):
+            p = h.copy()
+            p[self._diag] += delta
+            return self.qp.P.matrix(p)
+
+        delta, _ = self.convex.search(build, self.sizes[0])
+        h[self._diag] += delta
+        return h
+
+    def _merit(self, z, nu):
+        f, ce, ci = self._values(z, self.params)
+        return float(f) + nu * self.l1(np.asarray(ce), np.asarray(ci)), np.asarray(ce), np.asarray(ci)
+
+    def step(self, st):
+        n, me, mi, nb = self.sizes
+        d, z = st["d"], st["z"]
+        a_data = np.concatenate([d["je"], d["ji"], np.ones(nb)])
+        l = np.concatenate([-d["ce"], np.full(mi, -np.inf), self.lo[self.bounded] - z[self.bounded]])
+        u = np.concatenate([-d["ce"], -d["ci"], self.hi[self.bounded] - z[self.bounded]])
+        sol, elastic = self._subproblem(st, d, a_data, l, u)
+        if sol is None:
+            st["status"] = "failed"
+            return st
+        dz, y = sol.x, sol.y
+        ymax = np.max(np.abs(y[: me + mi]), initial=0.0)
+        st["nu"] = min(self.o["nu_max"], max(st["nu"], 1.5 * ymax + 1e-3))
+        c1 = self.l1(d["ce"], d["ci"])
+        phi0 = float(d["f"]) + st["nu"] * c1
+        dphi = float(d["g"] @ dz) - st["nu"] * c1
+        if elastic:
+            dphi = min(dphi, 0.0)
+        t, accepted = 1.0, None
+        trial = np.clip(z + dz, self.lo, self.hi)
+        phi_t, ce_t, ci_t = self._merit(trial, st["nu"])
+        if phi_t <= phi0 + self.o["armijo"] * dphi or abs(dphi) <= 1e-14 * (1 + abs(phi0)):
+            accepted = trial
+        elif not elastic:
+            accepted = self._second_order(st, d, sol, l, u, a_data, ce_t, ci_t, phi0, dphi)
+        if accepted is None:
+            for _ in range(self.o["max_backtracks"]):
+                t *= 0.5
+                trial = np.clip(z + t * dz, self.lo, self.hi)
+                phi_t, _, _ = self._merit(trial, st["nu"])
+                if phi_t <= phi0 + self.o["armijo"] * t * dphi:
+                    accepted = trial
+                    break
+        if accepted is None:                       # no decrease: take the shortest step tried
+            accepted = trial
+        st["z"] = accepted
+        w = 1.0 if self.o.get("full_multipliers") else t
+        st["le"] = st["le"] + w * (y[:me] - st["le"])
+        st["li"] = np.maximum(st["li"] + w * (y[me:me + mi] - st["li"]), 0.0)
+        st["lb"] = st["lb"] + w * (y[me + mi:] - st["lb"])
+        st["it"] += 1
+        viol_before = st["viol"]
+        self._evaluate(st)
+        self._watch_infeasibility(st, elastic, viol_before)
+        if self.o["verbose"]:
+            print(f"{st['it']:4d} f={float(st['d']['f']):+.10e} viol={st['viol']:.2e} stat={st['stat']:.2e} "
+                  f"comp={st['comp']:.2e} t={t:.3g} nu={st['nu']:.2g} delta={self.convex.last:.1e} polish={st.get('polished')}"
+                  f"{' elastic' if elastic else ''} qp={sol.iterations}")
+        return st
+
+    def _second_order(self, st, d, sol, l, u, a_data, ce_t, ci_t, phi0, dphi):
+        """Correct the step for the curvature of the constraints; None if that fails."""
+        n, me, mi, nb = self.sizes
+        lin = self._linear_part(d, sol.x)
+        shift = np.concatenate([ce_t - d["ce"] - lin[:me], ci_t - d["ci"] - lin[me:me + mi], np.zeros(nb)])
+        if st.get("working") is not None:
+            soc = self.polish(d["h"], d["g"], a_data, l - shift, u - shift, st["working"])
+            x = None if soc is None else soc[0]
+        else:
+            soc = self.qp.solve(d["g"], l - shift, u - shift, x0=sol.x, y0=sol.y)
+            x = soc.x if soc.status in ("solved", "inaccurate") else None
+        if x is None:
+            return None
+        trial2 = np.clip(st["z"] + x, self.lo, self.hi)
+        phi2, _, _ = self._merit(trial2, st["nu"])
+        return trial2 if phi2 <= phi0 + self.o["armijo"] * dphi else None
+
+    def _linear_part(self, d, dz):
+        me, mi = self.sizes[1], self.sizes[2]
+        out = np.zeros(me + mi)
+        np.add.at(out, self.nlp.je.rows, d["je"] * dz[self.nlp.je.cols])
+        np.add.at(out, me + self.nlp.ji.rows, d["ji"] * dz[self.nlp.ji.cols])
+        return out
+
+    def _watch_infeasibility(self, st, elastic, viol_before):
+        """Elastic steps that stop reducing the violation at the largest ν mean an infeasible problem."""
+        if not elastic or st["viol"] <= self.o["feasibility_tol"]:
+            st["stall"] = 0
+            return
+        if st["viol"] > (1 - 1e-3) * viol_before:
+            st["stall"] += 1
+            st["nu"] = min(self.o["nu_max"], st["nu"] * 10)
+        else:
+            st["stall"] = 0
+        if st["stall"] >= self.o["stall_iterations"] and st["nu"] >= self.o["nu_max"]:
+            st["status"] = "infeasible"
+
+    def run(self, x0):
+        st = self.init(x0)
+        while not self.terminate(st):
+            st = self.step(st)
+        return st

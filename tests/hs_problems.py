@@ -1,0 +1,564 @@
+"""Hock-Schittkowski test problems for the generic NLP solver (`solvers.solve`).
+
+Every problem is written in the contract's form (see DESIGN.md, "The generic solver
+contract"):
+
+    minimize objective(x, params)
+    s.t.     eq(x, params)   = 0
+             ineq(x, params) <= 0      (HS states g(x) >= 0; here these are negated)
+             lower <= x <= upper
+
+`params` is unused.  Each function also takes a keyword `m` (default `jax.numpy`) that
+supplies `sin, cos, exp, log, sqrt, stack`; passing a namespace of CasADi functions
+builds the same expressions symbolically (used by the independent verification with
+IPOPT).  Array data is plain float64 numpy, so importing this module before or after
+`jax_enable_x64` makes no difference.
+
+Source: W. Hock, K. Schittkowski, "Test Examples for Nonlinear Programming Codes",
+LNEMS 187, Springer 1981, and K. Schittkowski's collection of the same problems.
+`f_star` is the published optimal value; where HS gives a closed form it is evaluated
+exactly, otherwise the published digits are extended by a tight IPOPT / SLSQP solve
+that agrees with every published digit.  `x_star` is given where known in closed form or
+to the published accuracy; None where the minimizer is not unique.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import jax.numpy as jnp
+import numpy as np
+
+INF = np.inf
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    name: str
+    objective: Callable
+    x0: np.ndarray
+    eq: Optional[Callable]
+    ineq: Optional[Callable]
+    lower: Optional[np.ndarray]
+    upper: Optional[np.ndarray]
+    f_star: Optional[float]  # None for the infeasible problems
+    x_star: Optional[np.ndarray]
+
+    @property
+    def n(self) -> int:
+        return int(self.x0.shape[0])
+
+    def __repr__(self) -> str:  # short ids in pytest output
+        return f"Problem({self.name})"
+
+
+def _a(*v) -> np.ndarray:
+    a = np.asarray(v, dtype=np.float64)
+    a.setflags(write=False)
+    return a
+
+
+def _p(name, objective, x0, *, eq=None, ineq=None, lower=None, upper=None,
+       f_star=None, x_star=None) -> Problem:
+    x0 = _a(*x0)
+    return Problem(
+        name=name,
+        objective=objective,
+        x0=x0,
+        eq=eq,
+        ineq=ineq,
+        lower=None if lower is None else _a(*lower),
+        upper=None if upper is None else _a(*upper),
+        f_star=None if f_star is None else float(f_star),
+        x_star=None if x_star is None else _a(*x_star),
+    )
+
+
+def _rosenbrock(x, params=None, m=jnp):
+    return 100.0 * (x[1] - x[0] ** 2) ** 2 + (1.0 - x[0]) ** 2
+
+
+# --------------------------------------------------------------------------- HS1
+HS1 = _p("hs1", _rosenbrock, (-2.0, 1.0),
+         lower=(-INF, -1.5),
+         f_star=0.0, x_star=(1.0, 1.0))
+
+# --------------------------------------------------------------------------- HS2
+# On the active bound x2 = 1.5 the stationary points solve 400 x1^3 - 598 x1 - 2 = 0,
+# x1 = 2a cos((acos(1/(400 a^3)) - 2 pi k)/3), a = sqrt(598/1200).  HS 1981 gives the
+# global minimum (k = 0): x1 = 1.224370749, f = 0.0504261879.  From the standard start
+# (-2, 1) local methods (SLSQP, IPOPT, any SQP) go to the local minimum k = 2,
+# x1 = -1.2237..., f = 4.9412293..., which is what CUTEst's HS2.SIF records as SOLTN
+# (4.9412292D+00); that is the value used here.
+_hs2_a = math.sqrt(598.0 / 1200.0)
+_hs2_th = math.acos(1.0 / (400.0 * _hs2_a ** 3))
+_hs2_x1 = 2.0 * _hs2_a * math.cos((_hs2_th - 4.0 * math.pi) / 3.0)
+HS2_GLOBAL_F_STAR = 0.0504261879  # at x1 = 2a cos(th/3) = 1.224370749, x2 = 1.5
+HS2 = _p("hs2", _rosenbrock, (-2.0, 1.0),
+         lower=(-INF, 1.5),
+         f_star=100.0 * (1.5 - _hs2_x1 ** 2) ** 2 + (1.0 - _hs2_x1) ** 2,
+         x_star=(_hs2_x1, 1.5))
+
+# --------------------------------------------------------------------------- HS3
+def _hs3_f(x, params=None, m=jnp):
+    return x[1] + 1e-5 * (x[1] - x[0]) ** 2
+
+
+HS3 = _p("hs3", _hs3_f, (10.0, 1.0), lower=(-INF, 0.0),
+         f_star=0.0, x_star=(0.0, 0.0))
+
+
+# --------------------------------------------------------------------------- HS4
+def _hs4_f(x, params=None, m=jnp):
+    return (x[0] + 1.0) ** 3 / 3.0 + x[1]
+
+
+HS4 = _p("hs4", _hs4_f, (1.125, 0.125), lower=(1.0, 0.0),
+         f_star=8.0 / 3.0, x_star=(1.0, 0.0))
+
+
+# --------------------------------------------------------------------------- HS5
+def _hs5_f(x, params=None, m=jnp):
+    return (m.sin(x[0] + x[1]) + (x[0] - x[1]) ** 2
+            - 1.5 * x[0] + 2.5 * x[1] + 1.0)
+
+
+HS5 = _p("hs5", _hs5_f, (0.0, 0.0), lower=(-1.5, -3.0), upper=(4.0, 3.0),
+         f_star=-math.sqrt(3.0) / 2.0 - math.pi / 3.0,
+         x_star=(0.5 - math.pi / 3.0, -0.5 - math.pi / 3.0))
+
+
+# --------------------------------------------------------------------------- HS6
+def _hs6_f(x, params=None, m=jnp):
+    return (1.0 - x[0]) ** 2
+
+
+def _hs6_eq(x, params=None, m=jnp):
+    return m.stack([10.0 * (x[1] - x[0] ** 2)])
+
+
+HS6 = _p("hs6", _hs6_f, (-1.2, 1.0), eq=_hs6_eq, f_star=0.0, x_star=(1.0, 1.0))
+
+
+# --------------------------------------------------------------------------- HS7
+def _hs7_f(x, params=None, m=jnp):
+    return m.log(1.0 + x[0] ** 2) - x[1]
+
+
+def _hs7_eq(x, params=None, m=jnp):
+    return m.stack([(1.0 + x[0] ** 2) ** 2 + x[1] ** 2 - 4.0])
+
+
+HS7 = _p("hs7", _hs7_f, (2.0, 2.0), eq=_hs7_eq,
+         f_star=-math.sqrt(3.0), x_star=(0.0, math.sqrt(3.0)))
+
+
+# --------------------------------------------------------------------------- HS8
+def _hs8_f(x, params=None, m=jnp):
+    return 0.0 * x[0] - 1.0  # constant objective: a pure feasibility problem
+
+
+def _hs8_eq(x, params=None, m=jnp):
+    return m.stack([x[0] ** 2 + x[1] ** 2 - 25.0, x[0] * x[1] - 9.0])
+
+
+# four solutions (+-a, +-9/a) and (+-9/a, +-a); HS's x* (reached by SLSQP and IPOPT):
+_hs8_x1 = math.sqrt((25.0 + math.sqrt(301.0)) / 2.0)
+HS8 = _p("hs8", _hs8_f, (2.0, 1.0), eq=_hs8_eq,
+         f_star=-1.0, x_star=(_hs8_x1, 9.0 / _hs8_x1))
+
+
+# --------------------------------------------------------------------------- HS9
+def _hs9_f(x, params=None, m=jnp):
+    return m.sin(math.pi * x[0] / 12.0) * m.cos(math.pi * x[1] / 16.0)
+
+
+def _hs9_eq(x, params=None, m=jnp):
+    return m.stack([4.0 * x[0] - 3.0 * x[1]])
+
+
+# minimizers (12k - 3, 16k - 4), k integer, all with f = -0.5 (HS lists k = 0); which
+# one a method reaches from x0 = 0 varies (IPOPT: k = -39), so x* is left None.
+HS9 = _p("hs9", _hs9_f, (0.0, 0.0), eq=_hs9_eq, f_star=-0.5)
+
+
+# --------------------------------------------------------------------------- HS10
+def _hs10_f(x, params=None, m=jnp):
+    return x[0] - x[1]
+
+
+def _hs10_ineq(x, params=None, m=jnp):
+    # HS: -3 x1^2 + 2 x1 x2 - x2^2 + 1 >= 0
+    return m.stack([3.0 * x[0] ** 2 - 2.0 * x[0] * x[1] + x[1] ** 2 - 1.0])
+
+
+HS10 = _p("hs10", _hs10_f, (-10.0, 10.0), ineq=_hs10_ineq,
+          f_star=-1.0, x_star=(0.0, 1.0))
+
+
+# --------------------------------------------------------------------------- HS11
+def _hs11_f(x, params=None, m=jnp):
+    return (x[0] - 5.0) ** 2 + x[1] ** 2 - 25.0
+
+
+def _hs11_ineq(x, params=None, m=jnp):
+    # HS: -x1^2 + x2 >= 0
+    return m.stack([x[0] ** 2 - x[1]])
+
+
+# x1* = (a - 1/a)/sqrt(6), a = 7.5 sqrt(6) + sqrt(338.5); x2* = x1*^2
+_hs11_aa = 7.5 * math.sqrt(6.0) + math.sqrt(338.5)
+_hs11_a = math.copysign(abs(_hs11_aa) ** (1.0 / 3.0), _hs11_aa)
+_hs11_x1 = (_hs11_a - 1.0 / _hs11_a) / math.sqrt(6.0)
+HS11 = _p("hs11", _hs11_f, (4.9, 0.1), ineq=_hs11_ineq,
+          f_star=(_hs11_x1 - 5.0) ** 2 + _hs11_x1 ** 4 - 25.0,  # -8.498464223
+          x_star=(_hs11_x1, _hs11_x1 ** 2))
+
+
+# --------------------------------------------------------------------------- HS12
+def _hs12_f(x, params=None, m=jnp):
+    return 0.5 * x[0] ** 2 + x[1] ** 2 - x[0] * x[1] - 7.0 * x[0] - 7.0 * x[1]
+
+
+def _hs12_ineq(x, params=None, m=jnp):
+    # HS: 25 - 4 x1^2 - x2^2 >= 0
+    return m.stack([4.0 * x[0] ** 2 + x[1] ** 2 - 25.0])
+
+
+HS12 = _p("hs12", _hs12_f, (0.0, 0.0), ineq=_hs12_ineq,
+          f_star=-30.0, x_star=(2.0, 3.0))
+
+
+# --------------------------------------------------------------------------- HS14
+def _hs14_f(x, params=None, m=jnp):
+    return (x[0] - 2.0) ** 2 + (x[1] - 1.0) ** 2
+
+
+def _hs14_eq(x, params=None, m=jnp):
+    return m.stack([x[0] - 2.0 * x[1] + 1.0])
+
+
+def _hs14_ineq(x, params=None, m=jnp):
+    # HS: -x1^2/4 - x2^2 + 1 >= 0
+    return m.stack([0.25 * x[0] ** 2 + x[1] ** 2 - 1.0])
+
+
+_s7 = math.sqrt(7.0)
+HS14 = _p("hs14", _hs14_f, (2.0, 2.0), eq=_hs14_eq, ineq=_hs14_ineq,
+          f_star=9.0 - 2.875 * _s7,
+          x_star=(0.5 * (_s7 - 1.0), 0.25 * (_s7 + 1.0)))
+
+
+# --------------------------------------------------------------------------- HS15
+def _hs15_ineq(x, params=None, m=jnp):
+    # HS: x1 x2 - 1 >= 0,  x1 + x2^2 >= 0
+    return m.stack([1.0 - x[0] * x[1], -x[0] - x[1] ** 2])
+
+
+HS15 = _p("hs15", _rosenbrock, (-2.0, 1.0), ineq=_hs15_ineq,
+          upper=(0.5, INF),
+          f_star=306.5, x_star=(0.5, 2.0))
+
+
+# --------------------------------------------------------------------------- HS21
+def _hs21_f(x, params=None, m=jnp):
+    return 0.01 * x[0] ** 2 + x[1] ** 2 - 100.0
+
+
+def _hs21_ineq(x, params=None, m=jnp):
+    # HS: 10 x1 - x2 - 10 >= 0
+    return m.stack([10.0 - 10.0 * x[0] + x[1]])
+
+
+HS21 = _p("hs21", _hs21_f, (-1.0, -1.0), ineq=_hs21_ineq,
+          lower=(2.0, -50.0), upper=(50.0, 50.0),
+          f_star=-99.96, x_star=(2.0, 0.0))
+
+
+# --------------------------------------------------------------------------- HS26
+def _hs26_f(x, params=None, m=jnp):
+    return (x[0] - x[1]) ** 2 + (x[1] - x[2]) ** 4
+
+
+def _hs26_eq(x, params=None, m=jnp):
+    return m.stack([(1.0 + x[1] ** 2) * x[0] + x[2] ** 4 - 3.0])
+
+
+# f* = 0 at two isolated points: (1, 1, 1) (HS's x*) and (t, t, t) with
+# t^3 + 2t^2 + 2t + 3 = 0 (t ~ -1.81); x* left None.
+HS26 = _p("hs26", _hs26_f, (-2.6, 2.0, 2.0), eq=_hs26_eq, f_star=0.0)
+
+
+# --------------------------------------------------------------------------- HS27
+def _hs27_f(x, params=None, m=jnp):
+    return 0.01 * (x[0] - 1.0) ** 2 + (x[1] - x[0] ** 2) ** 2
+
+
+def _hs27_eq(x, params=None, m=jnp):
+    return m.stack([x[0] + x[2] ** 2 + 1.0])
+
+
+HS27 = _p("hs27", _hs27_f, (2.0, 2.0, 2.0), eq=_hs27_eq,
+          f_star=0.04, x_star=(-1.0, 1.0, 0.0))
+
+
+# --------------------------------------------------------------------------- HS28
+def _hs28_f(x, params=None, m=jnp):
+    return (x[0] + x[1]) ** 2 + (x[1] + x[2]) ** 2
+
+
+def _hs28_eq(x, params=None, m=jnp):
+    return m.stack([x[0] + 2.0 * x[1] + 3.0 * x[2] - 1.0])
+
+
+HS28 = _p("hs28", _hs28_f, (-4.0, 1.0, 1.0), eq=_hs28_eq,
+          f_star=0.0, x_star=(0.5, -0.5, 0.5))
+
+
+# --------------------------------------------------------------------------- HS35
+def _hs35_f(x, params=None, m=jnp):
+    return (9.0 - 8.0 * x[0] - 6.0 * x[1] - 4.0 * x[2]
+            + 2.0 * x[0] ** 2 + 2.0 * x[1] ** 2 + x[2] ** 2
+            + 2.0 * x[0] * x[1] + 2.0 * x[0] * x[2])
+
+
+def _hs35_ineq(x, params=None, m=jnp):
+    # HS: 3 - x1 - x2 - 2 x3 >= 0
+    return m.stack([x[0] + x[1] + 2.0 * x[2] - 3.0])
+
+
+HS35 = _p("hs35", _hs35_f, (0.5, 0.5, 0.5), ineq=_hs35_ineq,
+          lower=(0.0, 0.0, 0.0),
+          f_star=1.0 / 9.0, x_star=(4.0 / 3.0, 7.0 / 9.0, 4.0 / 9.0))
+
+
+# --------------------------------------------------------------------------- HS39
+def _hs39_f(x, params=None, m=jnp):
+    return -x[0]
+
+
+def _hs39_eq(x, params=None, m=jnp):
+    return m.stack([x[1] - x[0] ** 3 - x[2] ** 2,
+                    x[0] ** 2 - x[1] - x[3] ** 2])
+
+
+HS39 = _p("hs39", _hs39_f, (2.0, 2.0, 2.0, 2.0), eq=_hs39_eq,
+          f_star=-1.0, x_star=(1.0, 1.0, 0.0, 0.0))
+
+
+# --------------------------------------------------------------------------- HS40
+def _hs40_f(x, params=None, m=jnp):
+    return -x[0] * x[1] * x[2] * x[3]
+
+
+def _hs40_eq(x, params=None, m=jnp):
+    return m.stack([x[0] ** 3 + x[1] ** 2 - 1.0,
+                    x[0] ** 2 * x[3] - x[2],
+                    x[3] ** 2 - x[1]])
+
+
+HS40 = _p("hs40", _hs40_f, (0.8, 0.8, 0.8, 0.8), eq=_hs40_eq,
+          f_star=-0.25,
+          x_star=(2.0 ** (-1.0 / 3.0), 2.0 ** (-0.5), 2.0 ** (-11.0 / 12.0),
+                  2.0 ** (-0.25)))
+
+
+# --------------------------------------------------------------------------- HS42
+def _hs42_f(x, params=None, m=jnp):
+    return ((x[0] - 1.0) ** 2 + (x[1] - 2.0) ** 2
+            + (x[2] - 3.0) ** 2 + (x[3] - 4.0) ** 2)
+
+
+def _hs42_eq(x, params=None, m=jnp):
+    return m.stack([x[0] - 2.0, x[2] ** 2 + x[3] ** 2 - 2.0])
+
+
+HS42 = _p("hs42", _hs42_f, (1.0, 1.0, 1.0, 1.0), eq=_hs42_eq,
+          f_star=28.0 - 10.0 * math.sqrt(2.0),
+          x_star=(2.0, 2.0, 0.6 * math.sqrt(2.0), 0.8 * math.sqrt(2.0)))
+
+
+# --------------------------------------------------------------------------- HS43
+def _hs43_f(x, params=None, m=jnp):
+    return (x[0] ** 2 + x[1] ** 2 + 2.0 * x[2] ** 2 + x[3] ** 2
+            - 5.0 * x[0] - 5.0 * x[1] - 21.0 * x[2] + 7.0 * x[3])
+
+
+def _hs43_ineq(x, params=None, m=jnp):
+    # HS (Rosen-Suzuki), each g >= 0, negated here
+    return m.stack([
+        x[0] ** 2 + x[1] ** 2 + x[2] ** 2 + x[3] ** 2
+        + x[0] - x[1] + x[2] - x[3] - 8.0,
+        x[0] ** 2 + 2.0 * x[1] ** 2 + x[2] ** 2 + 2.0 * x[3] ** 2
+        - x[0] - x[3] - 10.0,
+        2.0 * x[0] ** 2 + x[1] ** 2 + x[2] ** 2 + 2.0 * x[0] - x[1] - x[3] - 5.0,
+    ])
+
+
+HS43 = _p("hs43", _hs43_f, (0.0, 0.0, 0.0, 0.0), ineq=_hs43_ineq,
+          f_star=-44.0, x_star=(0.0, 1.0, 2.0, -1.0))
+
+
+# --------------------------------------------------------------------------- HS48
+def _hs48_f(x, params=None, m=jnp):
+    return (x[0] - 1.0) ** 2 + (x[1] - x[2]) ** 2 + (x[3] - x[4]) ** 2
+
+
+def _hs48_eq(x, params=None, m=jnp):
+    return m.stack([x[0] + x[1] + x[2] + x[3] + x[4] - 5.0,
+                    x[2] - 2.0 * (x[3] + x[4]) + 3.0])
+
+
+HS48 = _p("hs48", _hs48_f, (3.0, 5.0, -3.0, 2.0, -2.0), eq=_hs48_eq,
+          f_star=0.0, x_star=(1.0, 1.0, 1.0, 1.0, 1.0))
+
+
+# --------------------------------------------------------------------------- HS51
+def _hs51_f(x, params=None, m=jnp):
+    return ((x[0] - x[1]) ** 2 + (x[1] + x[2] - 2.0) ** 2
+            + (x[3] - 1.0) ** 2 + (x[4] - 1.0) ** 2)
+
+
+def _hs51_eq(x, params=None, m=jnp):
+    return m.stack([x[0] + 3.0 * x[1] - 4.0,
+                    x[2] + x[3] - 2.0 * x[4],
+                    x[1] - x[4]])
+
+
+HS51 = _p("hs51", _hs51_f, (2.5, 0.5, 2.0, -1.0, 0.5), eq=_hs51_eq,
+          f_star=0.0, x_star=(1.0, 1.0, 1.0, 1.0, 1.0))
+
+
+# --------------------------------------------------------------------------- HS65
+def _hs65_f(x, params=None, m=jnp):
+    return ((x[0] - x[1]) ** 2 + (x[0] + x[1] - 10.0) ** 2 / 9.0
+            + (x[2] - 5.0) ** 2)
+
+
+def _hs65_ineq(x, params=None, m=jnp):
+    # HS: 48 - x1^2 - x2^2 - x3^2 >= 0
+    return m.stack([x[0] ** 2 + x[1] ** 2 + x[2] ** 2 - 48.0])
+
+
+HS65 = _p("hs65", _hs65_f, (-5.0, 5.0, 0.0), ineq=_hs65_ineq,
+          lower=(-4.5, -4.5, -5.0), upper=(4.5, 4.5, 5.0),
+          f_star=0.953528856805,  # HS: 0.9535288567
+          x_star=(3.650461821, 3.650461821, 4.620417551))
+
+
+# --------------------------------------------------------------------------- HS71
+def _hs71_f(x, params=None, m=jnp):
+    return x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2]
+
+
+def _hs71_eq(x, params=None, m=jnp):
+    return m.stack([x[0] ** 2 + x[1] ** 2 + x[2] ** 2 + x[3] ** 2 - 40.0])
+
+
+def _hs71_ineq(x, params=None, m=jnp):
+    # HS: x1 x2 x3 x4 - 25 >= 0
+    return m.stack([25.0 - x[0] * x[1] * x[2] * x[3]])
+
+
+HS71 = _p("hs71", _hs71_f, (1.0, 5.0, 5.0, 1.0), eq=_hs71_eq, ineq=_hs71_ineq,
+          lower=(1.0, 1.0, 1.0, 1.0), upper=(5.0, 5.0, 5.0, 5.0),
+          f_star=17.01401728916,  # HS: 17.0140173
+          x_star=(1.0, 4.7429994, 3.8211503, 1.3794082))
+
+
+# --------------------------------------------------------------------------- HS76
+def _hs76_f(x, params=None, m=jnp):
+    return (x[0] ** 2 + 0.5 * x[1] ** 2 + x[2] ** 2 + 0.5 * x[3] ** 2
+            - x[0] * x[2] + x[2] * x[3] - x[0] - 3.0 * x[1] + x[2] - x[3])
+
+
+def _hs76_ineq(x, params=None, m=jnp):
+    # HS: 5 - x1 - 2x2 - x3 - x4 >= 0; 4 - 3x1 - x2 - 2x3 + x4 >= 0;
+    #     x2 + 4x3 - 1.5 >= 0
+    return m.stack([x[0] + 2.0 * x[1] + x[2] + x[3] - 5.0,
+                    3.0 * x[0] + x[1] + 2.0 * x[2] - x[3] - 4.0,
+                    1.5 - x[1] - 4.0 * x[2]])
+
+
+HS76 = _p("hs76", _hs76_f, (0.5, 0.5, 0.5, 0.5), ineq=_hs76_ineq,
+          lower=(0.0, 0.0, 0.0, 0.0),
+          f_star=-103.0 / 22.0,  # HS: -4.681818181
+          x_star=(3.0 / 11.0, 23.0 / 11.0, 0.0, 6.0 / 11.0))
+
+
+# --------------------------------------------------------------------------- HS100
+def _hs100_f(x, params=None, m=jnp):
+    return ((x[0] - 10.0) ** 2 + 5.0 * (x[1] - 12.0) ** 2 + x[2] ** 4
+            + 3.0 * (x[3] - 11.0) ** 2 + 10.0 * x[4] ** 6 + 7.0 * x[5] ** 2
+            + x[6] ** 4 - 4.0 * x[5] * x[6] - 10.0 * x[5] - 8.0 * x[6])
+
+
+def _hs100_ineq(x, params=None, m=jnp):
+    # HS: each g >= 0, negated here
+    return m.stack([
+        2.0 * x[0] ** 2 + 3.0 * x[1] ** 4 + x[2] + 4.0 * x[3] ** 2 + 5.0 * x[4]
+        - 127.0,
+        7.0 * x[0] + 3.0 * x[1] + 10.0 * x[2] ** 2 + x[3] - x[4] - 282.0,
+        23.0 * x[0] + x[1] ** 2 + 6.0 * x[5] ** 2 - 8.0 * x[6] - 196.0,
+        4.0 * x[0] ** 2 + x[1] ** 2 - 3.0 * x[0] * x[1] + 2.0 * x[2] ** 2
+        + 5.0 * x[5] - 11.0 * x[6],
+    ])
+
+
+HS100 = _p("hs100", _hs100_f, (1.0, 2.0, 0.0, 4.0, 0.0, 1.0, 1.0), ineq=_hs100_ineq,
+           f_star=680.63005737440,  # HS: 680.6300573
+           x_star=(2.330499, 1.951372, -0.4775414, 4.365726, -0.6244870,
+                   1.038131, 1.594227))
+
+
+PROBLEMS: tuple[Problem, ...] = (
+    HS1, HS2, HS3, HS4, HS5, HS6, HS7, HS8, HS9, HS10, HS11, HS12, HS14, HS15,
+    HS21, HS26, HS27, HS28, HS35, HS39, HS40, HS42, HS43, HS48, HS51, HS65, HS71,
+    HS76, HS100,
+)
+
+
+# ======================================================================= infeasible
+# x1 + x2 >= 3 and x1^2 + x2^2 <= 1: the line is 3/sqrt(2) ~ 2.12 from the origin.
+def _inf_f(x, params=None, m=jnp):
+    return (x[0] - 1.0) ** 2 + (x[1] - 1.0) ** 2
+
+
+def _inf_ineq(x, params=None, m=jnp):
+    return m.stack([3.0 - x[0] - x[1], x[0] ** 2 + x[1] ** 2 - 1.0])
+
+
+INFEASIBLE = _p("infeasible_disk_halfplane", _inf_f, (0.0, 0.0), ineq=_inf_ineq)
+
+
+# x2 = 1 + x1^2 and x2 = x1^2 - 1 cannot both hold; the least-squares violation is
+# stationary on a whole curve (x2 = x1^2), with a nonzero constraint Jacobian there.
+def _inf_eq_f(x, params=None, m=jnp):
+    return x[0] ** 2 + x[1] ** 2
+
+
+def _inf_eq_eq(x, params=None, m=jnp):
+    return m.stack([x[1] - x[0] ** 2 - 1.0, x[1] - x[0] ** 2 + 1.0])
+
+
+INFEASIBLE_EQ = _p("infeasible_nonlinear_eq", _inf_eq_f, (0.5, 0.5), eq=_inf_eq_eq)
+
+
+# Linear constraints that contradict the bounds: x1 + x2 >= 3 with 0 <= x <= 1.
+def _inf_lin_f(x, params=None, m=jnp):
+    return x[0] + 2.0 * x[1]
+
+
+def _inf_lin_ineq(x, params=None, m=jnp):
+    return m.stack([3.0 - x[0] - x[1]])
+
+
+INFEASIBLE_LINEAR = _p("infeasible_linear_bounds", _inf_lin_f, (0.5, 0.5),
+                       ineq=_inf_lin_ineq, lower=(0.0, 0.0), upper=(1.0, 1.0))
+
+INFEASIBLE_PROBLEMS: tuple[Problem, ...] = (INFEASIBLE, INFEASIBLE_EQ, INFEASIBLE_LINEAR)
+
+__all__ = ["Problem", "PROBLEMS", "INFEASIBLE", "INFEASIBLE_EQ", "INFEASIBLE_LINEAR",
+           "INFEASIBLE_PROBLEMS"] + [p.name.upper() for p in PROBLEMS]
