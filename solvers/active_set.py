@@ -86,10 +86,16 @@ class ActiveSetPolish:
             return sp.triu(kkt, format="csc")
 
         try:
-            _, fac = self.ladder.search(build, n)
+            delta, fac = self.ladder.search(build, n)
         except FloatingPointError:
             return None
-        sol = fac.solve(np.concatenate([-g, b]))
+        Hd = H + sp.triu(H, 1).T + delta * sp.eye(n)
+        rhs = np.concatenate([-g, b])
+        sol = fac.solve(rhs)
+        for _ in range(2):          # iterative refinement against the unregularised KKT system
+            d, y = sol[:n], sol[n:]
+            res = rhs - np.concatenate([Hd @ d + Aw.T @ y, Aw @ d])
+            sol = sol + fac.solve(res)
         if not np.all(np.isfinite(sol)):
             return None
         return sol[:n], sol[n:]

@@ -79,7 +79,7 @@ class SQP:
         n, me, mi, nb = self.sizes
         z = np.clip(np.asarray(x0, float) / np.asarray(self.nlp.s), self.lo, self.hi)
         return dict(z=z, le=np.zeros(me), li=np.zeros(mi), lb=np.zeros(nb), nu=1.0, it=0,
-                    status=None, stall=0, best=np.inf, d=None, qp_y=None, qp_x=None)
+                    status=None, stall=0, polished=False, best=np.inf, d=None, qp_y=None, qp_x=None)
 
     def _evaluate(self, st):
         d = self._derivs(st["z"], st["le"], st["li"], self.params)
@@ -101,11 +101,11 @@ class SQP:
             st["status"] = "max_iterations"
         return st["status"] is not None
 
-    def _subproblem(self, st, d, a_data, l, u):
+    def _subproblem(self, st, d, a_data, l, u, convex=False):
         """(step, elastic?): the exact-Hessian QP on the last working set if it still holds,
         else OSQP on the convexified QP (its active set polished), else the elastic QP."""
         exact = None
-        if st.get("working") is not None:
+        if st.get("working") is not None and not convex:
             exact = self.polish(d["h"], d["g"], a_data, l, u, st["working"])
         sol = None
         if exact is None:
@@ -116,6 +116,9 @@ class SQP:
                 sol = self.elastic.solve(p_data, d, l, u, st["nu"])
                 return (None if sol.status == "failed" else sol), True
             st["qp_x"], st["qp_y"] = sol.x, sol.y
+            if convex:
+                st["polished"], st["working"] = False, None
+                return sol, False
             exact = self.polish(d["h"], d["g"], a_data, l, u, self.polish.guess(a_data, l, u, sol.x, sol.y))
         st["polished"] = exact is not None
         st["working"] = None if exact is None else exact[2]
@@ -149,45 +152,64 @@ class SQP:
         if sol is None:
             st["status"] = "failed"
             return st
-        dz, y = sol.x, sol.y
-        ymax = np.max(np.abs(y[: me + mi]), initial=0.0)
-        st["nu"] = min(self.o["nu_max"], max(st["nu"], 1.5 * ymax + 1e-3))
-        c1 = self.l1(d["ce"], d["ci"])
-        phi0 = float(d["f"]) + st["nu"] * c1
-        dphi = float(d["g"] @ dz) - st["nu"] * c1
-        if elastic:
-            dphi = min(dphi, 0.0)
-        t, accepted = 1.0, None
-        trial = np.clip(z + dz, self.lo, self.hi)
-        phi_t, ce_t, ci_t = self._merit(trial, st["nu"])
-        if phi_t <= phi0 + self.o["armijo"] * dphi or abs(dphi) <= 1e-14 * (1 + abs(phi0)):
-            accepted = trial
-        elif not elastic:
-            accepted = self._second_order(st, d, sol, l, u, a_data, ce_t, ci_t, phi0, dphi)
-        if accepted is None:
-            for _ in range(self.o["max_backtracks"]):
-                t *= 0.5
-                trial = np.clip(z + t * dz, self.lo, self.hi)
-                phi_t, _, _ = self._merit(trial, st["nu"])
-                if phi_t <= phi0 + self.o["armijo"] * t * dphi:
-                    accepted = trial
-                    break
-        if accepted is None:                       # no decrease: take the shortest step tried
-            accepted = trial
-        st["z"] = accepted
-        w = 1.0 if self.o.get("full_multipliers") else t
-        st["le"] = st["le"] + w * (y[:me] - st["le"])
-        st["li"] = np.maximum(st["li"] + w * (y[me:me + mi] - st["li"]), 0.0)
-        st["lb"] = st["lb"] + w * (y[me + mi:] - st["lb"])
+        found = self._line_search(st, d, sol, l, u, a_data, elastic)
+        if found is None and st["polished"]:
+            # the exact-Hessian step is no descent direction here: take the convexified QP's step
+            sol, elastic = self._subproblem(st, d, a_data, l, u, convex=True)
+            if sol is None:
+                st["status"] = "failed"
+                return st
+            found = self._line_search(st, d, sol, l, u, a_data, elastic)
+        if found is None:                        # no decrease: take the shortest step tried
+            t = 0.5 ** self.o["max_backtracks"]
+            found = (np.clip(z + t * sol.x, self.lo, self.hi), t)
+        st["z"], t = found
+        y = sol.y
+        st["le"] = st["le"] + t * (y[:me] - st["le"])
+        st["li"] = np.maximum(st["li"] + t * (y[me:me + mi] - st["li"]), 0.0)
+        st["lb"] = st["lb"] + t * (y[me + mi:] - st["lb"])
         st["it"] += 1
         viol_before = st["viol"]
         self._evaluate(st)
         self._watch_infeasibility(st, elastic, viol_before)
         if self.o["verbose"]:
             print(f"{st['it']:4d} f={float(st['d']['f']):+.10e} viol={st['viol']:.2e} stat={st['stat']:.2e} "
-                  f"comp={st['comp']:.2e} t={t:.3g} nu={st['nu']:.2g} delta={self.convex.last:.1e} polish={st.get('polished')}"
-                  f"{' elastic' if elastic else ''} qp={sol.iterations}")
+                  f"comp={st['comp']:.2e} t={t:.3g} nu={st['nu']:.2g} delta={self.convex.last:.1e} "
+                  f"exact={st['polished']}{' elastic' if elastic else ''}")
         return st
+
+    def _line_search(self, st, d, sol, l, u, a_data, elastic):
+        """(accepted z, step fraction t) by l1-merit backtracking with a second-order correction; None if none."""
+        me, mi = self.sizes[1], self.sizes[2]
+        z, dz, y = st["z"], sol.x, sol.y
+        c1 = self.l1(d["ce"], d["ci"])
+        gd = float(d["g"] @ dz)
+        ymax = np.max(np.abs(y[: me + mi]), initial=0.0)
+        nu = max(st["nu"], 1.5 * ymax + 1e-3)
+        if c1 > 0 and gd - nu * c1 > -0.3 * nu * c1:    # make the step a descent direction of the merit
+            nu = gd / (0.7 * c1)
+        st["nu"] = nu = min(self.o["nu_max"], nu)
+        phi0 = float(d["f"]) + nu * c1
+        dphi = gd - nu * c1
+        if elastic:
+            dphi = min(dphi, 0.0)
+        trial = np.clip(z + dz, self.lo, self.hi)
+        phi_t, ce_t, ci_t = self._merit(trial, nu)
+        if phi_t <= phi0 + self.o["armijo"] * dphi or abs(dphi) <= 1e-14 * (1 + abs(phi0)):
+            return trial, 1.0
+        if not elastic:
+            soc = self._second_order(st, d, sol, l, u, a_data, ce_t, ci_t, phi0, dphi)
+            if soc is not None:
+                return soc, 1.0
+        if dphi >= 0:
+            return None
+        t = 1.0
+        for _ in range(self.o["max_backtracks"]):
+            t *= 0.5
+            trial = np.clip(z + t * dz, self.lo, self.hi)
+            if self._merit(trial, nu)[0] <= phi0 + self.o["armijo"] * t * dphi:
+                return trial, t
+        return None
 
     def _second_order(self, st, d, sol, l, u, a_data, ce_t, ci_t, phi0, dphi):
         """Correct the step for the curvature of the constraints; None if that fails."""
