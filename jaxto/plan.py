@@ -27,6 +27,7 @@ class Plan:
     constraint_violation: float = float("nan")
     kkt_residual: float = float("nan")
     solve_seconds: float = float("nan")
+    x: np.ndarray | None = None   # the decision vector, to warm-start a neighbouring task
 
     # --- derived figures ------------------------------------------------------------------
     @property

@@ -35,7 +35,7 @@ class Planner:
         return cls(structure, params, options), params
 
     def solve(self, params, x0=None) -> Plan:
-        """Plan the task `params` from the default initial guess (or x0)."""
+        """Plan the task `params` from the default initial guess, or from x0 (e.g. a neighbour's plan.x)."""
         t0 = time.perf_counter()
         lo, hi = self.tr.bounds(params)
         x0 = self.tr.initial_guess(params) if x0 is None else x0
@@ -53,7 +53,8 @@ class Planner:
                     alpha={st: float(a) for st, a in zip(s.stages, z["alpha"])},
                     normal=np.asarray(models.contact_normal(params)),
                     mass=float(params["object"]["mass"]),
-                    constraint_violation=res.constraint_violation, kkt_residual=res.kkt_residual)
+                    constraint_violation=res.constraint_violation, kkt_residual=res.kkt_residual,
+                    x=np.asarray(res.x))
 
 
 def plan(source, options=None) -> Plan:

@@ -37,7 +37,7 @@ class ActiveSetPolish:
         lower = fin_l & (ax - l <= 1e-6 * scale) & (y < 1e-6) & ~upper
         return upper, lower
 
-    def __call__(self, h_data, g, a_data, l, u, working):
+    def __call__(self, h_data, g, a_data, l, u, working, floor=0.0):
         """(d, y, working set) of the QP on the exact Hessian, or None when it does not settle."""
         n, m = self.n, self.m
         A = self.a.matrix(a_data).tocsr()
@@ -52,7 +52,7 @@ class ActiveSetPolish:
         H = sp.coo_matrix((h_data, (self.h_rows, self.h_cols)), shape=(n, n)).tocsc()
         for _ in range(self.rounds):
             w = np.flatnonzero(eq | upper | lower)
-            sol = self._solve(H, A[w], g, np.where(eq | upper, u, l)[w])
+            sol = self._solve(H, A[w], g, np.where(eq | upper, u, l)[w], floor)
             if sol is None:
                 return None
             d, yw = sol
@@ -78,7 +78,7 @@ class ActiveSetPolish:
             upper[k] = lower[k] = False
         return None
 
-    def _solve(self, H, Aw, g, b):
+    def _solve(self, H, Aw, g, b, floor=0.0):
         n, k = self.n, Aw.shape[0]
 
         def build(delta):
@@ -86,7 +86,7 @@ class ActiveSetPolish:
             return sp.triu(kkt, format="csc")
 
         try:
-            delta, fac = self.ladder.search(build, n)
+            delta, fac = self.ladder.search(build, n, floor)
         except FloatingPointError:
             return None
         Hd = H + sp.triu(H, 1).T + delta * sp.eye(n)

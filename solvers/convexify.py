@@ -31,13 +31,14 @@ class Ladder:
     def __init__(self):
         self.last = 0.0
 
-    def search(self, build, wanted):
-        """build(δ) → upper CSC; returns (δ, factor) with `wanted` positive pivots."""
-        delta = 0.0 if self.last == 0.0 else self.last / 3.0
+    def search(self, build, wanted, floor=0.0):
+        """build(δ) → upper CSC; returns (δ, factor) with `wanted` positive pivots and δ ≥ floor."""
+        delta = max(floor, 0.0 if self.last == 0.0 else self.last / 3.0)
         while delta <= DELTA_MAX:
             pos, fac = positive_pivots(build(max(delta, DELTA_MIN)))
             if pos == wanted:
-                self.last = delta
+                if floor == 0.0:
+                    self.last = delta
                 return max(delta, DELTA_MIN), fac
             delta = DELTA_FIRST if delta == 0.0 else delta * (8.0 if self.last > 0 else 100.0)
         raise FloatingPointError("no shift gives the wanted inertia (non-finite values?)")

@@ -153,6 +153,15 @@ class SQP:
             st["status"] = "failed"
             return st
         found = self._line_search(st, d, sol, l, u, a_data, elastic)
+        floor = 1e-2
+        while found is None and st["polished"] and floor <= 1e2:
+            # damp the exact step (Levenberg-Marquardt on the working set) before giving it up
+            exact = self.polish(d["h"], d["g"], a_data, l, u, st["working"], floor=floor)
+            if exact is None:
+                break
+            sol = QPSolution(exact[0], exact[1], "solved", True, 0)
+            found = self._line_search(st, d, sol, l, u, a_data, elastic)
+            floor *= 10.0
         if found is None and st["polished"]:
             # the exact-Hessian step is no descent direction here: take the convexified QP's step
             sol, elastic = self._subproblem(st, d, a_data, l, u, convex=True)
@@ -251,5 +260,8 @@ class SQP:
     def run(self, x0):
         st = self.init(x0)
         while not self.terminate(st):
-            st = self.step(st)
+            try:
+                st = self.step(st)
+            except FloatingPointError:          # non-finite derivatives: nothing sound to step on
+                st["status"] = "failed"
         return st

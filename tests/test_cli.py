@@ -1,0 +1,64 @@
+"""The `jaxto plan` command: JSON contract, exit codes, clear errors on bad input."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from jaxto import scenario
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "jaxto", *args], capture_output=True, text=True, timeout=600)
+
+
+def test_plan_json_lines_and_exports(tmp_path):
+    out = tmp_path / "plan.csv"
+    r = run("plan", "halt", "--json", "--repeat", "1", "--save", str(out), "--plot", str(tmp_path / "p.png"))
+    assert r.returncode == 0, r.stderr
+    rec = json.loads(r.stdout.strip().splitlines()[-1])
+    for key in ("file", "status", "objective", "alpha", "contact_duration", "peak_force", "impulse",
+                "iterations", "solve_seconds"):
+        assert key in rec
+    assert rec["status"] == "converged" and abs(rec["objective"] - 2.49636) < 1e-4
+    assert set(rec["alpha"]) == {"-1"}
+    header = out.read_text().splitlines()[0].split(",")
+    assert header[0] == "time" and "force_normal" in header and "stiffness" in header
+    assert (tmp_path / "p.png").stat().st_size > 1000
+
+
+def test_bad_input_exits_2_naming_the_key(tmp_path):
+    raw = (scenario.importlib.resources.files("jaxto.scenarios") / "halt.toml").read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(raw.replace("mass = 20.0", "mass = -3.0"))
+    r = run("plan", str(bad))
+    assert r.returncode == 2
+    assert "object.mass" in r.stderr and "Traceback" not in r.stderr
+    r = run("plan", str(tmp_path / "missing.toml"))
+    assert r.returncode == 2 and "missing.toml" in r.stderr
+
+
+def test_not_converged_exits_1(tmp_path):
+    raw = (scenario.importlib.resources.files("jaxto.scenarios") / "halt.toml").read_text()
+    # halting 20 kg at 0.65 m/s with at most 1 N of force within 0.8 m cannot be done
+    f = tmp_path / "hopeless.toml"
+    f.write_text(raw.replace("max_force = 200.0", "max_force = 1.0"))
+    r = run("plan", str(f), "--json")
+    assert r.returncode == 1
+    assert json.loads(r.stdout)["status"] != "converged"
+
+
+@pytest.mark.parametrize("edit, key", [
+    (("dimension = 3", "dimension = 4"), "dimension"),
+    (("velocity = [0.0, 0.65, 0.0]", "velocity = [0.0, 0.0, 0.0]"), "initial.velocity"),
+    (("ee_position = [0.0, 0.5, 0.0]", "ee_position = [0.0, 1.5, 0.0]"), "initial.ee_position"),
+    (("alpha = [0.5, 20.0]", "alpha = [20.0, 0.5]"), "force.alpha"),
+    (("knots = 10", "knots = 0"), "phase[0].knots"),
+    (('method = "aware"', 'method = "clever"'), "method"),
+    (("[object]", "colour = 1\n[object]"), "colour"),
+])
+def test_validation_names_the_key(edit, key):
+    raw = (scenario.importlib.resources.files("jaxto.scenarios") / "halt.toml").read_text()
+    import tomllib
+    with pytest.raises(scenario.ScenarioError, match=key.replace("[", r"\[").replace("]", r"\]")):
+        scenario.parse(tomllib.loads(raw.replace(*edit)))

@@ -1,0 +1,66 @@
+"""The planner on the canonical tasks of DESIGN.md (independent optimum: J = 2.49636, α−1 = 2.196)."""
+import numpy as np
+import pytest
+
+from jaxto import scenario
+from jaxto.planner import Planner
+
+
+def test_halt_reaches_the_independent_optimum(halt):
+    planner, params, plan = halt
+    assert plan.status == "converged"
+    assert abs(plan.objective - 2.49636) <= 1e-4
+    assert abs(plan.alpha[-1] - 2.196) <= 1e-3
+    assert plan.constraint_violation <= 1e-8
+
+
+def test_halt_physics_invariants(halt):
+    planner, params, plan = halt
+    M, v0 = float(params["object"]["mass"]), np.asarray(params["initial"]["velocity"])
+    # the contact impulse equals the momentum the object loses
+    assert abs(plan.impulse - M * np.linalg.norm(v0)) <= 1e-6
+    # the force never exceeds the desired force (the cd-DS rises monotonically towards f_d)
+    assert np.max(plan.normal_force) <= float(params["force"]["desired"][0]) + 1e-9
+    # impact-aware: zero force at the first contact knot, end-effector moving with the object there
+    k = int(np.argmax(plan.in_contact))
+    assert abs(plan.normal_force[k]) <= 1e-9
+    np.testing.assert_allclose(plan.traj["cd"][k], plan.traj["yd"][k], atol=1e-8)
+    # every constraint of the transcription holds at the returned point
+    tr = planner.tr
+    x = tr.pack({k_: np.asarray(v) for k_, v in {**plan.traj, "dt": plan.dt,
+                 "alpha": np.array(list(plan.alpha.values()))}.items()})
+    assert np.max(np.abs(tr.eq(x, params))) <= 1e-8
+    assert np.max(tr.ineq(x, params)) <= 1e-8
+    lo, hi = tr.bounds(params)
+    assert np.all(x >= lo - 1e-8) and np.all(x <= hi + 1e-8)
+
+
+def test_halt_push_workspace_sweep():
+    """Growing the workspace lowers α−1 and lengthens contact; α+1 stays at its bound (the paper).
+
+    Solved by continuation from the widest workspace down (each solve warm-started from the
+    previous plan): from the default guess the 0.7 m task does not converge yet.
+    """
+    planner, params = Planner.from_scenario("halt_push")
+    alphas, durations, x = [], [], None
+    for hi in (1.0, 0.9, 0.8, 0.7):
+        plan = planner.solve(scenario.set_path(params, "robot.workspace_hi.1", hi), x0=x)
+        assert plan.status == "converged", hi
+        assert abs(plan.alpha[1] - 20.0) <= 1e-6
+        alphas.append(plan.alpha[-1])
+        durations.append(plan.contact_duration)
+        x = plan.x
+    assert np.all(np.diff(alphas) > 0)          # narrower workspace, stiffer halting
+    assert np.all(np.diff(durations) < 0)
+
+
+def test_agnostic_contact_is_short_and_hard(halt):
+    raw = scenario.read("halt")
+    raw["method"] = "agnostic"
+    del raw["cost"]["duration"]          # the agnostic variant's own default, w_T = 1
+    structure, params = scenario.parse(raw)
+    plan = Planner(structure, params).solve(params)
+    assert plan.status == "converged"
+    assert plan.contact_duration < 0.3
+    assert plan.peak_force > 5 * halt[2].peak_force
+    assert plan.alpha == {}
