@@ -112,7 +112,7 @@ class SQP:
             p_data = self._convex_hessian(d["h"])
             sol = self.qp.solve(d["g"], l, u, p_data, a_data, st["qp_x"], st["qp_y"])
             if sol.status in ("infeasible", "failed"):
-                st["working"] = None
+                st["working"], st["polished"] = None, False
                 sol = self.elastic.solve(p_data, d, l, u, st["nu"])
                 return (None if sol.status == "failed" else sol), True
             st["qp_x"], st["qp_y"] = sol.x, sol.y
@@ -154,7 +154,7 @@ class SQP:
             return st
         found = self._line_search(st, d, sol, l, u, a_data, elastic)
         floor = 1e-2
-        while found is None and st["polished"] and floor <= 1e2:
+        while found is None and st["polished"] and st["working"] is not None and floor <= 1e2:
             # damp the exact step (Levenberg-Marquardt on the working set) before giving it up
             exact = self.polish(d["h"], d["g"], a_data, l, u, st["working"], floor=floor)
             if exact is None:
