@@ -27,6 +27,8 @@ class ActiveSetPolish:
         self.n, self.m, self.n_eq = n, m, n_eq
         self.rounds, self.tol = rounds, tol
         self.ladder = Ladder()
+        self.refine = 2
+        self.consistency = 1e-3   # a working set whose rows the KKT solve cannot meet: dependent, inconsistent
 
     def guess(self, a_data, l, u, x, y):
         """Working set (upper, lower masks) guessed from an approximate primal-dual QP solution."""
@@ -60,7 +62,7 @@ class ActiveSetPolish:
             y[w] = yw
             r = A @ d
             target = np.where(eq | upper, u, l)
-            if np.max(np.abs(r[w] - target[w]) / scale[w], initial=0.0) > 1e-7:
+            if np.max(np.abs(r[w] - target[w]) / scale[w], initial=0.0) > self.consistency:
                 return None        # inconsistent working set (dependent rows, an infeasible QP)
             over = np.where(fin_u & ~eq & ~upper, (r - u) / scale, 0.0)
             under = np.where(fin_l & ~eq & ~lower, (l - r) / scale, 0.0)
@@ -92,7 +94,7 @@ class ActiveSetPolish:
         Hd = H + sp.triu(H, 1).T + delta * sp.eye(n)
         rhs = np.concatenate([-g, b])
         sol = fac.solve(rhs)
-        for _ in range(2):          # iterative refinement against the unregularised KKT system
+        for _ in range(self.refine):          # iterative refinement against the unregularised KKT system
             d, y = sol[:n], sol[n:]
             res = rhs - np.concatenate([Hd @ d + Aw.T @ y, Aw @ d])
             sol = sol + fac.solve(res)

@@ -18,7 +18,7 @@ from .qp_osqp import OSQPBackend, QPSolution
 
 DEFAULTS = dict(max_iterations=200, feasibility_tol=1e-8, stationarity_tol=1e-6,
                 complementarity_tol=1e-6, armijo=1e-4, max_backtracks=12, nu_max=1e8,
-                stall_iterations=6, verbose=False)
+                stall_iterations=6, verbose=False, damped_retry=True, convex_retry=True)
 
 
 class SQP:
@@ -154,7 +154,7 @@ class SQP:
             return st
         found = self._line_search(st, d, sol, l, u, a_data, elastic)
         floor = 1e-2
-        while found is None and st["polished"] and st["working"] is not None and floor <= 1e2:
+        while self.o["damped_retry"] and found is None and st["polished"] and st["working"] is not None and floor <= 1e2:
             # damp the exact step (Levenberg-Marquardt on the working set) before giving it up
             exact = self.polish(d["h"], d["g"], a_data, l, u, st["working"], floor=floor)
             if exact is None:
@@ -162,7 +162,7 @@ class SQP:
             sol = QPSolution(exact[0], exact[1], "solved", True, 0)
             found = self._line_search(st, d, sol, l, u, a_data, elastic)
             floor *= 10.0
-        if found is None and st["polished"]:
+        if self.o["convex_retry"] and found is None and st["polished"]:
             # the exact-Hessian step is no descent direction here: take the convexified QP's step
             sol, elastic = self._subproblem(st, d, a_data, l, u, convex=True)
             if sol is None:
@@ -195,8 +195,6 @@ class SQP:
         gd = float(d["g"] @ dz)
         ymax = np.max(np.abs(y[: me + mi]), initial=0.0)
         nu = max(st["nu"], 1.5 * ymax + 1e-3)
-        if c1 > 0 and gd - nu * c1 > -0.3 * nu * c1:    # make the step a descent direction of the merit
-            nu = gd / (0.7 * c1)
         st["nu"] = nu = min(self.o["nu_max"], nu)
         phi0 = float(d["f"]) + nu * c1
         dphi = gd - nu * c1
@@ -210,8 +208,6 @@ class SQP:
             soc = self._second_order(st, d, sol, l, u, a_data, ce_t, ci_t, phi0, dphi)
             if soc is not None:
                 return soc, 1.0
-        if dphi >= 0:
-            return None
         t = 1.0
         for _ in range(self.o["max_backtracks"]):
             t *= 0.5
