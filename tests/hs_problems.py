@@ -31,7 +31,6 @@ from typing import Callable, Optional
 import jax.numpy as jnp
 import numpy as np
 
-INF = np.inf
 
 
 from hs_base import INF, Problem, _p, _rosenbrock  # noqa: E402,F401
