@@ -1,78 +1,31 @@
-"""The `jaxto` command: plan scenarios from TOML files or built-in names."""
+"""The `jaxto` command: one sub-command per module of `jaxto.commands`."""
 from __future__ import annotations
 
 import argparse
-import json
-import statistics
+import importlib
 import sys
 
+from .commands import VERBS
+from .commands._common import EXIT_BAD_INPUT, EXIT_NOT_CONVERGED, EXIT_OK  # noqa: F401 (re-exported)
 from .scenario import ScenarioError
-
-EXIT_OK, EXIT_NOT_CONVERGED, EXIT_BAD_INPUT = 0, 1, 2
 
 
 def _parser():
     p = argparse.ArgumentParser(prog="jaxto", description="Impact-aware multi-mode trajectory optimisation.")
     sub = p.add_subparsers(dest="verb", required=True)
-    pl = sub.add_parser("plan", help="solve scenarios (files or the built-ins halt, halt_push)")
-    pl.add_argument("scenarios", nargs="+", metavar="FILE_OR_NAME")
-    pl.add_argument("--json", action="store_true", help="one JSON object per scenario (JSON Lines)")
-    pl.add_argument("--repeat", type=int, default=0, metavar="N",
-                    help="solve N more times; report the median of those warm solves")
-    pl.add_argument("--plot", metavar="OUT.png", help="draw the plan (one scenario)")
-    pl.add_argument("--save", metavar="OUT.{json,csv,npz}", help="write the plan (one scenario)")
-    return p
-
-
-def _human(name, plan):
-    s = plan.summary()
-    lines = [f"{name}: {s['status']} in {s['iterations']} iterations, {s['solve_seconds'] * 1e3:.1f} ms, "
-             f"objective {s['objective']:.6f}"]
-    for stage, a in s["alpha"].items():
-        k = s["stiffness"][stage]
-        lines.append(f"  stage {int(stage):+d}: alpha = {a:.4f} 1/s  ->  K = {k:.2f} N/m, "
-                     f"B = {2 * (plan.mass * k) ** 0.5:.2f} N s/m, settling ~ {3 / a:.2f} s")
-    lines.append(f"  contact from t = {s['contact_start']:.3f} s for {s['contact_duration']:.3f} s; "
-                 f"peak force {s['peak_force']:.2f} N, impulse {s['impulse']:.4f} N s")
-    return "\n".join(lines)
-
-
-def cmd_plan(args) -> int:
-    from .planner import Planner
-
-    if args.repeat < 0:
-        raise ScenarioError("--repeat: must be 0 or more")
-    if (args.plot or args.save) and len(args.scenarios) != 1:
-        raise ScenarioError("--plot/--save: give exactly one scenario")
-    if args.save and not args.save.endswith((".json", ".csv", ".npz")):
-        raise ScenarioError(f"--save {args.save}: the extension must be .json, .csv or .npz")
-    loaded = []
-    for src in args.scenarios:
-        loaded.append((src, *Planner.from_scenario(src)))   # validate all before solving any
-    code = EXIT_OK
-    for src, planner, params in loaded:
-        plan = planner.solve(params)
-        if args.repeat:
-            times = [planner.solve(params).solve_seconds for _ in range(args.repeat)]
-            plan.solve_seconds = statistics.median(times)
-        if plan.status != "converged":
-            code = EXIT_NOT_CONVERGED
-        if args.json:
-            print(json.dumps({"file": src, **plan.summary()}), flush=True)
-        else:
-            print(_human(src, plan), flush=True)
-        if args.save:
-            plan.save(args.save)
-        if args.plot:
-            from .plotting import plot_plan
-            plot_plan(plan, args.plot, title=src)
-    return code
+    modules = {}
+    for verb in VERBS:
+        mod = importlib.import_module(f".commands.{verb}", __package__)
+        mod.add_arguments(sub.add_parser(verb, help=mod.HELP, description=mod.__doc__))
+        modules[verb] = mod
+    return p, modules
 
 
 def main(argv=None) -> int:
-    args = _parser().parse_args(argv)
+    parser, modules = _parser()
+    args = parser.parse_args(argv)
     try:
-        return {"plan": cmd_plan}[args.verb](args)
+        return modules[args.verb].run(args)
     except ScenarioError as e:
         print(f"jaxto: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
