@@ -1,0 +1,146 @@
+"""Reduced KKT systems M = P + diag(d) + Aᵀ diag(w) A with the block structure of a transcription.
+
+Variables are K blocks of size b (the knots) followed by G globals (step lengths, α).  When every
+row of A and every entry of P touches at most two consecutive blocks plus globals, M is
+block-tridiagonal with a dense border (an arrowhead), and its Cholesky factor is found by one
+scan over the blocks: O(K b³) instead of O((K b)³).  Ordering: for block k the factor has the
+diagonal block C_k, the block E_k below it and the border row F_k;  C_k C_kᵀ = D_k − E_{k−1}E_{k−1}ᵀ,
+E_k = L_k C_k⁻ᵀ, F_k = (B_kᵀ − F_{k−1}E_{k−1}ᵀ) C_k⁻ᵀ, and C_g C_gᵀ = G − Σ F_k F_kᵀ.
+"""
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import jax.scipy.linalg as jsl
+import numpy as np
+
+from .coo import COO
+
+
+def _tri(a, b, lower=True, trans=False):
+    return jsl.solve_triangular(a, b, lower=lower, trans=1 if trans else 0)
+
+
+class BlockKKT:
+    def __init__(self, P: COO, A: COO, blocks: int, size: int):
+        n = P.shape[0]
+        K, b = blocks, size
+        G = n - K * b
+        if G < 0:
+            raise ValueError(f"blocks: {K} blocks of {b} exceed the {n} variables")
+        self.P, self.A, self.K, self.b, self.G = P, A, K, b, G
+        blk = lambda c: np.where(c < K * b, c // b, -1)
+        # --- P entries → flat positions in a buffer [D (K,b,b) | L (K,b,b) | B (K,b,G) | Gg (G,G)]
+        oD, oL, oB, oG = 0, K * b * b, 2 * K * b * b, 2 * K * b * b + K * b * G
+        self._buf = oG + G * G
+        src, dst = [], []
+        for e, (r, c) in enumerate(zip(P.rows, P.cols)):
+            r, c = (r, c) if r <= c else (c, r)
+            kr, kc = blk(r), blk(c)
+            if kr >= 0 and kc >= 0:
+                if kr == kc:
+                    pos = [oD + (kr * b + r % b) * b + c % b] + ([oD + (kr * b + c % b) * b + r % b] if r != c else [])
+                elif kc == kr + 1:
+                    pos = [oL + (kr * b + c % b) * b + r % b]
+                else:
+                    raise ValueError(f"P entry ({r}, {c}) couples blocks {kr} and {kc}: not block-tridiagonal")
+            elif kr >= 0:
+                pos = [oB + (kr * b + r % b) * G + (c - K * b)]
+            else:
+                g1, g2 = r - K * b, c - K * b
+                pos = [oG + g1 * G + g2] + ([oG + g2 * G + g1] if g1 != g2 else [])
+            src += [e] * len(pos)
+            dst += pos
+        self._p_src, self._p_dst = np.asarray(src, int), np.asarray(dst, int)
+        self._offs = (oD, oL, oB, oG)
+        # --- rows of A → a home block; entries → local columns [block k | block k+1 | globals]
+        m = A.shape[0]
+        home = np.full(m, K * 2, dtype=int)
+        bk = blk(np.asarray(A.cols))
+        for r, k in zip(A.rows, bk):
+            if k >= 0:
+                home[r] = min(home[r], k)
+        home[home == K * 2] = 0
+        for r, c, k in zip(A.rows, A.cols, bk):
+            if k >= 0 and k - home[r] > 1:
+                raise ValueError(f"row {r} of A spans blocks {home[r]}..{k}: not block-banded")
+        slot = np.zeros(m, dtype=int)
+        counts = np.zeros(K, dtype=int)
+        for r in range(m):
+            slot[r] = counts[home[r]]
+            counts[home[r]] += 1
+        self.rmax = max(1, int(counts.max(initial=0)))
+        self._row_home, self._row_slot = home, slot
+        loc = np.where(bk >= 0, (bk - home[A.rows]) * b + np.asarray(A.cols) % b, 2 * b + np.asarray(A.cols) - K * b)
+        w_ = 2 * b + G
+        self._a_dst = (home[A.rows] * self.rmax + slot[A.rows]) * w_ + loc
+        self._w_dst = home * self.rmax + slot
+
+    # --- assembly ---------------------------------------------------------------------------
+    def _blocks(self, p_data, a_data, w, diag):
+        K, b, G = self.K, self.b, self.G
+        oD, oL, oB, oG = self._offs
+        buf = jnp.zeros(self._buf, p_data.dtype).at[self._p_dst].add(p_data[self._p_src])
+        D = buf[oD:oL].reshape(K, b, b)
+        L = buf[oL:oB].reshape(K, b, b)
+        B = buf[oB:oG].reshape(K, b, G)
+        Gg = buf[oG:].reshape(G, G)
+        d = jnp.broadcast_to(diag, (K * b + G,))
+        D = D + jax.vmap(jnp.diag)(d[: K * b].reshape(K, b))
+        Gg = Gg + jnp.diag(d[K * b:])
+        wl = 2 * b + G
+        R = jnp.zeros(K * self.rmax * wl, a_data.dtype).at[self._a_dst].add(a_data).reshape(K, self.rmax, wl)
+        W = jnp.zeros(K * self.rmax, a_data.dtype).at[self._w_dst].set(w).reshape(K, self.rmax)
+        C = jnp.einsum("kri,kr,krj->kij", R, W, R)
+        D = D + C[:, :b, :b]
+        D = D.at[1:].add(C[:-1, b:2 * b, b:2 * b])
+        L = L + C[:, b:2 * b, :b]
+        B = B + C[:, :b, 2 * b:]
+        B = B.at[1:].add(C[:-1, b:2 * b, 2 * b:])
+        Gg = Gg + jnp.sum(C[:, 2 * b:, 2 * b:], axis=0)
+        return D, L, B, Gg
+
+    def factor(self, p_data, a_data, w, diag):
+        """(factor, ok): ok is False when M is not positive definite."""
+        D, L, B, Gg = self._blocks(p_data, a_data, w, diag)
+        b, G = self.b, self.G
+
+        def body(carry, blk):
+            E_prev, F_prev, S = carry
+            Dk, Lk, Bk = blk
+            Ck = jnp.linalg.cholesky(Dk - E_prev @ E_prev.T)
+            Ek = _tri(Ck, Lk.T).T                       # L_k C_k⁻ᵀ
+            Fk = _tri(Ck, (Bk.T - F_prev @ E_prev.T).T).T
+            return (Ek, Fk, S + Fk @ Fk.T), (Ck, Ek, Fk)
+
+        z = jnp.zeros((b, b), D.dtype)
+        (_, _, S), (C, E, F) = jax.lax.scan(body, (z, jnp.zeros((G, b), D.dtype), jnp.zeros((G, G), D.dtype)),
+                                            (D, L, B))
+        Cg = jnp.linalg.cholesky(Gg - S)
+        fac = (C, E, F, Cg)
+        ok = jnp.all(jnp.isfinite(C)) & jnp.all(jnp.isfinite(Cg))
+        return fac, ok
+
+    def solve(self, fac, rhs):
+        C, E, F, Cg = fac
+        K, b = self.K, self.b
+        r = rhs[: K * b].reshape(K, b)
+        rg = rhs[K * b:]
+
+        def fwd(u_prev, blk):
+            Ck, Ek_prev, rk = blk
+            uk = _tri(Ck, rk - Ek_prev @ u_prev)
+            return uk, uk
+
+        E_prev = jnp.concatenate([jnp.zeros_like(E[:1]), E[:-1]])
+        _, u = jax.lax.scan(fwd, jnp.zeros(b, rhs.dtype), (C, E_prev, r))
+        ug = _tri(Cg, rg - jnp.einsum("kgb,kb->g", F, u))
+        xg = _tri(Cg, ug, trans=True)
+
+        def bwd(x_next, blk):
+            Ck, Ek, Fk, uk = blk
+            xk = _tri(Ck, uk - Ek.T @ x_next - Fk.T @ xg, trans=True)
+            return xk, xk
+
+        _, x = jax.lax.scan(bwd, jnp.zeros(b, rhs.dtype), (C, E, F, u), reverse=True)
+        return jnp.concatenate([x.reshape(-1), xg])
