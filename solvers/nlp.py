@@ -14,6 +14,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .coloring import HessianColoring, JacobianColoring
+
 
 def _empty(x, params):
     return jnp.zeros((0,), dtype=x.dtype)
@@ -65,6 +67,9 @@ class ScaledNLP:
         self.je = Pattern(*np.nonzero(je_mask), (self.m_eq, n))
         self.ji = Pattern(*np.nonzero(ji_mask), (self.m_in, n))
         self.h = Pattern(*np.nonzero(h_mask), (n, n))
+        self._je_col = JacobianColoring(self.je.rows, self.je.cols, self.je.shape)
+        self._ji_col = JacobianColoring(self.ji.rows, self.ji.cols, self.ji.shape)
+        self._h_col = HessianColoring(self.h.rows, self.h.cols, n)
         self._fix_scaling(z_ref, params)
         self.values_jit = jax.jit(self.values)
         self.derivatives_jit = jax.jit(self.derivatives)
@@ -110,6 +115,16 @@ class ScaledNLP:
         le, li are multipliers of the *scaled* constraints; the Hessian is of
         obj_scale·f + leᵀ(eq_scale·eq) + liᵀ(in_scale·ineq).
         """
+        f, ce, ci = self.values(z, params)
+        g = self.obj_scale * jax.grad(self._fs)(z, params)
+        je = self._je_col(lambda v: self._ces(v, params), z) * self.eq_scale[self.je.rows]
+        ji = self._ji_col(lambda v: self._cis(v, params), z) * self.in_scale[self.ji.rows]
+        grad_l = jax.grad(lambda v: self._lagrangian(v, le * self.eq_scale, li * self.in_scale, params,
+                                                     self.obj_scale))
+        return dict(f=f, g=g, ce=ce, ci=ci, je=je, ji=ji, h=self._h_col(grad_l, z))
+
+    def derivatives_dense(self, z, le, li, params):
+        """As `derivatives`, by dense Jacobians and Hessian (a reference for the colourings)."""
         f, ce, ci = self.values(z, params)
         g = self.obj_scale * jax.grad(self._fs)(z, params)
         je, ji = self._jac_dense(z, params)
