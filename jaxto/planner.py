@@ -35,7 +35,11 @@ class Planner:
         return cls(structure, params, options), params
 
     def solve(self, params, x0=None) -> Plan:
-        """Plan the task `params` from the default initial guess, or from x0 (e.g. a neighbour's plan.x)."""
+        """Plan the task `params` from the default initial guess, or from x0 (e.g. a neighbour's plan.x).
+
+        Raises ``ScenarioError`` (a ValueError) when a parameter is out of range.
+        """
+        scenario.check_params(params, self.structure)
         t0 = time.perf_counter()
         lo, hi = self.tr.bounds(params)
         x0 = self.tr.initial_guess(params) if x0 is None else x0

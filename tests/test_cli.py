@@ -62,3 +62,34 @@ def test_validation_names_the_key(edit, key):
     import tomllib
     with pytest.raises(scenario.ScenarioError, match=key.replace("[", r"\[").replace("]", r"\]")):
         scenario.parse(tomllib.loads(raw.replace(*edit)))
+
+
+def test_max_iterations_is_reported_and_exits_1():
+    r = run("plan", "halt", "--json", "--max-iterations", "2")
+    assert r.returncode == 1, r.stderr
+    rec = json.loads(r.stdout)
+    assert rec["status"] == "max_iterations" and rec["iterations"] == 2
+
+
+class _Plan:
+    def __init__(self, status):
+        self.status, self.solve_seconds = status, 0.0
+
+    def summary(self):
+        return {"status": self.status, "solve_seconds": self.solve_seconds}
+
+
+@pytest.mark.parametrize("statuses, code", [
+    (["converged"], 0), (["infeasible"], 1), (["max_iterations"], 1), (["failed"], 1),
+    (["converged", "failed", "converged"], 1), (["converged", "converged"], 0),
+])
+def test_exit_code_follows_the_statuses_and_json_is_printed(monkeypatch, capsys, statuses, code):
+    """The mapping status -> exit code, with the solver replaced by one returning the given statuses."""
+    from jaxto import cli
+    from jaxto.planner import Planner
+    it = iter(statuses)
+    solver = type("Solver", (), {"solve": lambda self, params: _Plan(next(it))})
+    monkeypatch.setattr(Planner, "from_scenario", classmethod(lambda cls, src, options=None: (solver(), None)))
+    assert cli.main(["plan", *["halt"] * len(statuses), "--json"]) == code
+    recs = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [r["status"] for r in recs] == statuses and all(r["file"] == "halt" for r in recs)

@@ -1,4 +1,4 @@
-"""`jaxto plan FILE_OR_NAME... [--json] [--repeat N] [--plot OUT.png] [--save OUT.{json,csv,npz}]`."""
+"""`jaxto plan FILE_OR_NAME... [--json] [--repeat N] [--max-iterations N] [--plot OUT.png] [--save OUT.{json,csv,npz}]`."""
 from __future__ import annotations
 
 import json
@@ -15,6 +15,7 @@ def add_arguments(p):
     p.add_argument("--json", action="store_true", help="one JSON object per scenario (JSON Lines)")
     p.add_argument("--repeat", type=int, default=0, metavar="N",
                    help="solve N more times; report the median of those warm solves")
+    p.add_argument("--max-iterations", type=int, metavar="N", help="stop the SQP after N iterations")
     p.add_argument("--plot", metavar="OUT.png", help="draw the plan (one scenario)")
     p.add_argument("--save", metavar="OUT.{json,csv,npz}", help="write the plan (one scenario)")
 
@@ -37,11 +38,14 @@ def run(args) -> int:
 
     if args.repeat < 0:
         raise ScenarioError("--repeat: must be 0 or more")
+    if args.max_iterations is not None and args.max_iterations < 1:
+        raise ScenarioError("--max-iterations: must be 1 or more")
     if (args.plot or args.save) and len(args.scenarios) != 1:
         raise ScenarioError("--plot/--save: give exactly one scenario")
     if args.save and not args.save.endswith((".json", ".csv", ".npz")):
         raise ScenarioError(f"--save {args.save}: the extension must be .json, .csv or .npz")
-    loaded = [(src, *Planner.from_scenario(src)) for src in args.scenarios]   # validate all first
+    options = {} if args.max_iterations is None else {"max_iterations": args.max_iterations}
+    loaded = [(src, *Planner.from_scenario(src, options)) for src in args.scenarios]   # validate all first
     code = EXIT_OK
     for src, planner, params in loaded:
         plan = planner.solve(params)
