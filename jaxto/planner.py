@@ -21,13 +21,25 @@ from .transcription import FIELDS, Transcription
 
 class Planner:
     def __init__(self, structure: Structure, reference_params, options=None):
-        """reference_params: a task of this structure, used to find sparsity and scaling."""
+        """reference_params: a task of this structure, used to find sparsity and scaling.
+
+        options: those of the SQP, and ``qp``: "osqp" (the OSQP library, a Python-driven loop) or
+        "jax" (the whole solve jitted; see `JitPlanner` for jit/vmap from user code)."""
         self.structure = structure
         self.tr = Transcription(structure)
         self.options = dict(options or {})
+        self.qp = self.options.pop("qp", "osqp")
+        if self.qp not in ("osqp", "jax"):
+            raise ValueError(f"options['qp']: unknown QP back-end {self.qp!r} (available: 'osqp', 'jax')")
         p = reference_params
-        self.nlp = ScaledNLP(self.tr.objective, self.tr.eq, self.tr.ineq, self.tr.n, p,
-                             self.tr.typical_scale(p), self.tr.initial_guess(p))
+        self.jit = None
+        if self.qp == "jax":
+            from .jit_planner import JitPlanner
+            self.jit = JitPlanner(structure, p, self.options)
+            self.nlp = self.jit.nlp
+        else:
+            self.nlp = ScaledNLP(self.tr.objective, self.tr.eq, self.tr.ineq, self.tr.n, p,
+                                 self.tr.typical_scale(p), self.tr.initial_guess(p))
 
     @classmethod
     def from_scenario(cls, source, options=None):
@@ -40,6 +52,8 @@ class Planner:
         Raises ``ScenarioError`` (a ValueError) when a parameter is out of range.
         """
         scenario.check_params(params, self.structure)
+        if self.jit is not None:
+            return self.jit.plan(params, x0)
         t0 = time.perf_counter()
         lo, hi = self.tr.bounds(params)
         x0 = self.tr.initial_guess(params) if x0 is None else x0
@@ -49,16 +63,21 @@ class Planner:
         return plan
 
     def to_plan(self, res, params) -> Plan:
-        z = {k: np.asarray(v) for k, v in self.tr.unpack(np.asarray(res.x)).items()}
-        s = self.structure
-        t = np.concatenate([[0.0], np.cumsum(z["dt"][s.segment_phase])])
-        return Plan(structure=s, status=res.status, objective=res.objective, iterations=res.iterations,
-                    time=t, traj={k: z[k] for k in FIELDS}, dt=z["dt"],
-                    alpha={st: float(a) for st, a in zip(s.stages, z["alpha"])},
-                    normal=np.asarray(models.contact_normal(params)),
-                    mass=float(params["object"]["mass"]),
-                    constraint_violation=res.constraint_violation, kkt_residual=res.kkt_residual,
-                    x=np.asarray(res.x))
+        return to_plan(self.structure, self.tr, res, params)
+
+
+def to_plan(structure: Structure, tr: Transcription, res, params) -> Plan:
+    """The Plan of a solver Result."""
+    z = {k: np.asarray(v) for k, v in tr.unpack(np.asarray(res.x)).items()}
+    s = structure
+    t = np.concatenate([[0.0], np.cumsum(z["dt"][s.segment_phase])])
+    return Plan(structure=s, status=res.status, objective=res.objective, iterations=res.iterations,
+                time=t, traj={k: z[k] for k in FIELDS}, dt=z["dt"],
+                alpha={st: float(a) for st, a in zip(s.stages, z["alpha"])},
+                normal=np.asarray(models.contact_normal(params)),
+                mass=float(params["object"]["mass"]),
+                constraint_violation=res.constraint_violation, kkt_residual=res.kkt_residual,
+                x=np.asarray(res.x))
 
 
 def plan(source, options=None) -> Plan:

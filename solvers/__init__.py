@@ -22,12 +22,13 @@ __all__ = ["solve", "Result", "STATUSES", "ScaledNLP", "SQP"]
 
 
 def solve(objective, x0, *, eq=None, ineq=None, lower=None, upper=None, params=None, options=None) -> Result:
-    """Solve the NLP from x0 by SQP.  options: ``scale`` (typical |x|, default 1), ``qp`` ("osqp"),
+    """Solve the NLP from x0 by SQP.  options: ``scale`` (typical |x|, default 1), ``qp`` ("osqp", or
+    "jax": the whole solve jitted, QPs by OSQP's ADMM in JAX),
     ``max_iterations``, ``feasibility_tol``, ``stationarity_tol``, ``verbose``."""
     options = dict(options or {})
     qp = options.pop("qp", "osqp")
-    if qp != "osqp":
-        raise ValueError(f"options['qp']: unknown QP back-end {qp!r} (available: 'osqp')")
+    if qp not in ("osqp", "jax"):
+        raise ValueError(f"options['qp']: unknown QP back-end {qp!r} (available: 'osqp', 'jax')")
     x0 = jnp.asarray(x0, dtype=jnp.float64)
     if x0.ndim != 1:
         raise ValueError(f"x0: expected a 1-D array, got shape {x0.shape}")
@@ -40,7 +41,26 @@ def solve(objective, x0, *, eq=None, ineq=None, lower=None, upper=None, params=N
     if np.any(scale <= 0) or not np.all(np.isfinite(scale)):
         raise ValueError("options['scale']: must be finite and positive")
     nlp = ScaledNLP(objective, eq, ineq, n, params, scale, x0)
+    if qp == "jax":
+        return run_jax(nlp, x0, lower, upper, params, options)
     return run(SQP(nlp, lower, upper, params, options), x0)
+
+
+def run_jax(nlp, x0, lower, upper, params, options=None) -> Result:
+    """The whole SQP as one jitted function (QPs by OSQP's ADMM in JAX); the same Result."""
+    from .sqp_jax import JaxSQP
+
+    bounded = np.flatnonzero(np.isfinite(lower) | np.isfinite(upper))
+    sqp = JaxSQP(nlp, bounded, options={k: v for k, v in (options or {}).items() if k != "verbose"})
+    st = jax.jit(sqp.solve)(x0, jnp.asarray(lower), jnp.asarray(upper), params)
+    st = jax.device_get(st)
+    s = np.asarray(nlp.s)
+    mult = {"eq": st.le * np.asarray(nlp.eq_scale) / nlp.obj_scale,
+            "ineq": st.li * np.asarray(nlp.in_scale) / nlp.obj_scale,
+            "bounds": _scatter(st.lb, bounded, nlp.n) / s / nlp.obj_scale}
+    return Result(x=s * st.z, objective=float(st.d["f"]) / nlp.obj_scale, status=STATUSES[int(st.status)],
+                  iterations=int(st.it), constraint_violation=float(st.viol), kkt_residual=float(st.stat),
+                  multipliers=mult, info={"complementarity": float(st.comp), "penalty": float(st.nu)})
 
 
 def run(sqp: SQP, x0) -> Result:

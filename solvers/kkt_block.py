@@ -22,6 +22,8 @@ def _tri(a, b, lower=True, trans=False):
 
 
 class BlockKKT:
+    """The interface of `DenseKKT` (ops, pmv, amv, armv, factor, solve) on the block structure."""
+
     def __init__(self, P: COO, A: COO, blocks: int, size: int):
         n = P.shape[0]
         K, b = blocks, size
@@ -76,22 +78,83 @@ class BlockKKT:
         self._a_dst = (home[A.rows] * self.rmax + slot[A.rows]) * w_ + loc
         self._w_dst = home * self.rmax + slot
 
-    # --- assembly ---------------------------------------------------------------------------
-    def _blocks(self, p_data, a_data, w, diag):
+    # --- operators: P as its blocks, A as dense rows per home block -------------------------
+    def ops(self, p_data, a_data):
         K, b, G = self.K, self.b, self.G
         oD, oL, oB, oG = self._offs
         buf = jnp.zeros(self._buf, p_data.dtype).at[self._p_dst].add(p_data[self._p_src])
-        D = buf[oD:oL].reshape(K, b, b)
-        L = buf[oL:oB].reshape(K, b, b)
-        B = buf[oB:oG].reshape(K, b, G)
-        Gg = buf[oG:].reshape(G, G)
-        d = jnp.broadcast_to(diag, (K * b + G,))
-        D = D + jax.vmap(jnp.diag)(d[: K * b].reshape(K, b))
-        Gg = Gg + jnp.diag(d[K * b:])
+        P = (buf[oD:oL].reshape(K, b, b), buf[oL:oB].reshape(K, b, b), buf[oB:oG].reshape(K, b, G),
+             buf[oG:].reshape(G, G))
         wl = 2 * b + G
         R = jnp.zeros(K * self.rmax * wl, a_data.dtype).at[self._a_dst].add(a_data).reshape(K, self.rmax, wl)
-        W = jnp.zeros(K * self.rmax, a_data.dtype).at[self._w_dst].set(w).reshape(K, self.rmax)
-        C = jnp.einsum("kri,kr,krj->kij", R, W, R)
+        return P, R
+
+    def _local(self, x):
+        """(K, 2b + G): for each block k the variables [x_k, x_{k+1}, x_g] its rows may touch."""
+        K, b = self.K, self.b
+        xb = x[: K * b].reshape(K, b)
+        nxt = jnp.concatenate([xb[1:], jnp.zeros((1, b), x.dtype)])
+        return jnp.concatenate([xb, nxt, jnp.broadcast_to(x[K * b:], (K, self.G))], axis=1)
+
+    def _unlocal(self, X):
+        b = self.b
+        xb = X[:, :b] + jnp.concatenate([jnp.zeros((1, b), X.dtype), X[:-1, b:2 * b]])
+        return jnp.concatenate([xb.reshape(-1), jnp.sum(X[:, 2 * b:], axis=0)])
+
+    def pmv(self, ops, x):
+        (D, L, B, Gg), _ = ops
+        K, b = self.K, self.b
+        xb, xg = x[: K * b].reshape(K, b), x[K * b:]
+        yb = jnp.einsum("kij,kj->ki", D, xb) + jnp.einsum("kig,g->ki", B, xg)
+        low = jnp.einsum("kij,kj->ki", L, xb)                      # block (k+1, k) times x_k
+        up = jnp.einsum("kji,kj->ki", L, jnp.concatenate([xb[1:], jnp.zeros((1, b), x.dtype)]))
+        yb = yb + up + jnp.concatenate([jnp.zeros((1, b), x.dtype), low[:-1]])
+        yg = jnp.einsum("kig,ki->g", B, xb) + Gg @ xg
+        return jnp.concatenate([yb.reshape(-1), yg])
+
+    def amv(self, ops, x):
+        Y = jnp.einsum("krw,kw->kr", ops[1], self._local(x)).reshape(-1)
+        return Y[self._w_dst]
+
+    def armv(self, ops, y):
+        Yl = jnp.zeros(self.K * self.rmax, y.dtype).at[self._w_dst].set(y).reshape(self.K, self.rmax)
+        return self._unlocal(jnp.einsum("krw,kr->kw", ops[1], Yl))
+
+    def scale(self, ops, d, e, c):
+        """The operators of c·DPD and EAD (Ruiz equilibration) for diagonal d (n,) and e (m,)."""
+        (D, L, B, Gg), R = ops
+        K, b = self.K, self.b
+        db, dg = d[: K * b].reshape(K, b), d[K * b:]
+        dn = jnp.concatenate([db[1:], jnp.zeros((1, b), d.dtype)])
+        P = (c * D * db[:, :, None] * db[:, None, :], c * L * dn[:, :, None] * db[:, None, :],
+             c * B * db[:, :, None] * dg[None, None, :], c * Gg * dg[:, None] * dg[None, :])
+        El = jnp.zeros(K * self.rmax, d.dtype).at[self._w_dst].set(e).reshape(K, self.rmax)
+        return P, R * El[:, :, None] * self._local(d)[:, None, :]
+
+    def absmax(self, ops):
+        """(‖column j of [P; A]‖∞ (n,), ‖row i of A‖∞ (m,))."""
+        (D, L, B, Gg), R = ops
+        b = self.b
+        z = jnp.zeros((1, b), D.dtype)
+        pb = jnp.maximum(jnp.maximum(jnp.max(jnp.abs(D), axis=1), jnp.max(jnp.abs(B), axis=2)),
+                         jnp.maximum(jnp.max(jnp.abs(L), axis=1),
+                                     jnp.concatenate([z, jnp.max(jnp.abs(L[:-1]), axis=2)])))
+        pg = jnp.maximum(jnp.max(jnp.abs(B), axis=(0, 1)), jnp.max(jnp.abs(Gg), axis=0))
+        Ra = jnp.abs(R)
+        ac = jnp.max(Ra, axis=1)
+        ab = jnp.maximum(ac[:, :b], jnp.concatenate([z, ac[:-1, b:2 * b]]))
+        cols = jnp.maximum(jnp.concatenate([pb.reshape(-1), pg]), jnp.concatenate([ab.reshape(-1), jnp.max(ac[:, 2 * b:], axis=0)]))
+        rows = jnp.max(Ra, axis=2).reshape(-1)[self._w_dst]
+        return cols, rows
+
+    def _blocks(self, ops, w, diag):
+        (D, L, B, Gg), R = ops
+        K, b = self.K, self.b
+        d = jnp.broadcast_to(diag, (K * b + self.G,))
+        D = D + jax.vmap(jnp.diag)(d[: K * b].reshape(K, b))
+        Gg = Gg + jnp.diag(d[K * b:])
+        W = jnp.zeros(K * self.rmax, R.dtype).at[self._w_dst].set(w).reshape(K, self.rmax)
+        C = jnp.einsum("kri,krj->kij", R * W[:, :, None], R)
         D = D + C[:, :b, :b]
         D = D.at[1:].add(C[:-1, b:2 * b, b:2 * b])
         L = L + C[:, b:2 * b, :b]
@@ -100,9 +163,9 @@ class BlockKKT:
         Gg = Gg + jnp.sum(C[:, 2 * b:, 2 * b:], axis=0)
         return D, L, B, Gg
 
-    def factor(self, p_data, a_data, w, diag):
+    def factor(self, ops, w, diag):
         """(factor, ok): ok is False when M is not positive definite."""
-        D, L, B, Gg = self._blocks(p_data, a_data, w, diag)
+        D, L, B, Gg = self._blocks(ops, w, diag)
         b, G = self.b, self.G
 
         def body(carry, blk):

@@ -121,13 +121,13 @@ def test_block_kkt_equals_dense_and_detects_indefinite():
     rhs = jnp.asarray(rng.standard_normal(P.shape[0]))
     blk, den = BlockKKT(P, A, K, b), DenseKKT(P, A)
     shift = 1.0 + float(jnp.max(jnp.abs(jnp.linalg.eigvalsh(P.dense(pd)))))
-    fb, okb = jax.jit(blk.factor)(pd, ad, w, shift)
-    fd, okd = den.factor(pd, ad, w, shift)
+    fb, okb = jax.jit(lambda: blk.factor(blk.ops(pd, ad), w, shift))()
+    fd, okd = den.factor(den.ops(pd, ad), w, shift)
     assert bool(okb) and bool(okd)
     np.testing.assert_allclose(blk.solve(fb, rhs), den.solve(fd, rhs), rtol=1e-10, atol=1e-12)
     M = P.dense(pd) + shift * jnp.eye(P.shape[0]) + (A.dense(ad).T * w) @ A.dense(ad)
     np.testing.assert_allclose(M @ blk.solve(fb, rhs), rhs, atol=1e-9)
-    _, ok = blk.factor(pd, ad, w * 0, -shift)
+    _, ok = blk.factor(blk.ops(pd, ad), w * 0, -shift)
     assert not bool(ok)
 
 
@@ -156,3 +156,34 @@ def test_jax_qp_under_vmap_with_the_block_kkt():
         assert STATUS[int(out.status[i])] == "solved"
         x_ref, _, _ = reference(Pu, Asp, np.asarray(qs[i]), np.asarray(l), np.asarray(u))
         np.testing.assert_allclose(out.x[i], x_ref, atol=1e-5)
+
+
+def test_block_operators_equal_the_coo_products():
+    rng = np.random.default_rng(5)
+    P, A, K, b = _banded(rng)
+    pd = jnp.asarray(rng.standard_normal(len(P.rows)))
+    ad = jnp.asarray(rng.standard_normal(len(A.rows)))
+    blk = BlockKKT(P, A, K, b)
+    ops = blk.ops(pd, ad)
+    x, y = jnp.asarray(rng.standard_normal(P.shape[0])), jnp.asarray(rng.standard_normal(A.shape[0]))
+    np.testing.assert_allclose(blk.pmv(ops, x), P.dense(pd) @ x, atol=1e-12)
+    np.testing.assert_allclose(blk.amv(ops, x), A.dense(ad) @ x, atol=1e-12)
+    np.testing.assert_allclose(blk.armv(ops, y), A.dense(ad).T @ y, atol=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["block", "dense"])
+def test_equilibration_operators(kind):
+    rng = np.random.default_rng(6)
+    P, A, K, b = _banded(rng)
+    pd = jnp.asarray(rng.standard_normal(len(P.rows)))
+    ad = jnp.asarray(rng.standard_normal(len(A.rows)))
+    kkt = BlockKKT(P, A, K, b) if kind == "block" else DenseKKT(P, A)
+    d, e = jnp.asarray(rng.uniform(0.5, 2, P.shape[0])), jnp.asarray(rng.uniform(0.5, 2, A.shape[0]))
+    ops = kkt.scale(kkt.ops(pd, ad), d, e, 0.3)
+    Pd, Ad = 0.3 * d[:, None] * P.dense(pd) * d[None, :], e[:, None] * A.dense(ad) * d[None, :]
+    x = jnp.asarray(rng.standard_normal(P.shape[0]))
+    np.testing.assert_allclose(kkt.pmv(ops, x), Pd @ x, atol=1e-12)
+    np.testing.assert_allclose(kkt.amv(ops, x), Ad @ x, atol=1e-12)
+    cols, rows = kkt.absmax(ops)
+    np.testing.assert_allclose(cols, np.maximum(np.abs(Pd).max(0), np.abs(Ad).max(0)), atol=1e-14)
+    np.testing.assert_allclose(rows, np.abs(Ad).max(1), atol=1e-14)
