@@ -28,6 +28,7 @@ class Plan:
     kkt_residual: float = float("nan")
     solve_seconds: float = float("nan")
     x: np.ndarray | None = None   # the decision vector, to warm-start a neighbouring task
+    info: dict = dataclasses.field(default_factory=dict)   # the solver's (e.g. "blocking" when not converged)
 
     # --- derived figures ------------------------------------------------------------------
     @property

@@ -24,8 +24,8 @@ class Planner:
         """reference_params: a task of this structure, used to find sparsity and scaling."""
         self.structure = structure
         self.tr = Transcription(structure)
-        self.options = dict(options or {})
         p = reference_params
+        self.options = {"row_labels": self.tr.row_labels(p), **(options or {})}
         self.nlp = ScaledNLP(self.tr.objective, self.tr.eq, self.tr.ineq, self.tr.n, p,
                              self.tr.typical_scale(p), self.tr.initial_guess(p))
 
@@ -54,7 +54,7 @@ class Planner:
                     normal=np.asarray(models.contact_normal(params)),
                     mass=float(params["object"]["mass"]),
                     constraint_violation=res.constraint_violation, kkt_residual=res.kkt_residual,
-                    x=np.asarray(res.x))
+                    x=np.asarray(res.x), info=dict(res.info))
 
 
 def plan(source, options=None) -> Plan:

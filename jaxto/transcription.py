@@ -9,7 +9,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-from . import models
+from . import guess, models
 from .phases import CONTACT, Structure
 
 FIELDS = ("y", "yd", "c", "cd", "cdd", "f", "fd")
@@ -71,6 +71,10 @@ class Transcription:
 
     # --- equalities -----------------------------------------------------------------------
     def eq(self, x, params):
+        return jnp.concatenate([r.ravel() for _, r in self._eq_rows(x, params)])
+
+    def _eq_rows(self, x, params):
+        """(group name, residual rows) of every equality group, in the order of eq()."""
         z = self.unpack(x)
         nrm = models.contact_normal(params)
         h = self.step_lengths(z)[:, None]
@@ -78,59 +82,78 @@ class Transcription:
         a = self.acceleration(z, params)
         rows = [
             # object dynamics, every segment
-            y[1:] - y[:-1] - h / 2 * (yd[:-1] + yd[1:]),
-            yd[1:] - yd[:-1] - h / 2 * (a[:-1] + a[1:]),
+            ("object dynamics", y[1:] - y[:-1] - h / 2 * (yd[:-1] + yd[1:])),
+            ("object dynamics", yd[1:] - yd[:-1] - h / 2 * (a[:-1] + a[1:])),
         ]
         i = self._free_seg
-        rows += [c[i + 1] - c[i] - h[i] / 2 * (cd[i] + cd[i + 1]),
-                 cd[i + 1] - cd[i] - h[i] / 2 * (cdd[i] + cdd[i + 1])]
+        rows += [("end-effector dynamics", c[i + 1] - c[i] - h[i] / 2 * (cd[i] + cd[i + 1])),
+                 ("end-effector dynamics", cd[i + 1] - cd[i] - h[i] / 2 * (cdd[i] + cdd[i + 1]))]
         i = self._trans_seg
-        rows += [c[i + 1] - c[i] - h[i] * cd[i]]
+        rows += [("mode transition", c[i + 1] - c[i] - h[i] * cd[i])]
         if self.aware:
             i = self._contact_seg
             alpha = z["alpha"][self.s.segment_alpha_index[i]]
             fdes = params["force"]["desired"][self.s.segment_force_index[i]][:, None] * nrm
             phi0 = models.cdds_rate(f[i], fd[i], alpha, fdes)
             phi1 = models.cdds_rate(f[i + 1], fd[i + 1], alpha, fdes)
-            rows += [f[i + 1] - f[i] - h[i] / 2 * (fd[i] + fd[i + 1]),
-                     fd[i + 1] - fd[i] - h[i] / 2 * (phi0 + phi1)]
-            rows += [f[self._first_contact], fd[self._first_contact]]
+            rows += [("force model", f[i + 1] - f[i] - h[i] / 2 * (fd[i] + fd[i + 1])),
+                     ("force model", fd[i + 1] - fd[i] - h[i] / 2 * (phi0 + phi1))]
+            rows += [("zero force at first contact", f[self._first_contact]),
+                     ("zero force at first contact", fd[self._first_contact])]
         else:
-            rows += [fd]
+            rows += [("force model", fd)]
         j = self._free_knot
-        rows += [f[j], fd[j]] if self.aware else [f[j]]
+        rows += [("no force in free motion", f[j])]
+        rows += [("no force in free motion", fd[j])] if self.aware else []
         j = self._contact_knot
-        rows += [c[j] - models.contact_point(y[j], params), cd[j] - yd[j], cdd[j] - a[j]]
-        rows += [yd[self._handover]]
+        rows += [("contact kinematics", c[j] - models.contact_point(y[j], params)),
+                 ("contact kinematics", cd[j] - yd[j]), ("contact kinematics", cdd[j] - a[j])]
+        rows += [("object stops at handover", yd[self._handover])]
         ini = params["initial"]
-        rows += [y[0] - ini["position"], yd[0] - ini["velocity"], c[0] - ini["ee_position"], cd[0]]
+        rows += [("initial state", r) for r in (y[0] - ini["position"], yd[0] - ini["velocity"],
+                                                 c[0] - ini["ee_position"], cd[0])]
         goal = params["goal"]
         if self.s.goal_velocity:
-            rows += [yd[-1] - goal["velocity"]]
+            rows += [("goal velocity", yd[-1] - goal["velocity"])]
         if self.s.goal_position:
-            rows += [y[-1] - goal["position"]]
-        return jnp.concatenate([r.ravel() for r in rows])
+            rows += [("goal position", y[-1] - goal["position"])]
+        return rows
 
     # --- inequalities ---------------------------------------------------------------------
     def ineq(self, x, params):
+        return jnp.concatenate([r.ravel() for _, r in self._ineq_rows(x, params)])
+
+    def _ineq_rows(self, x, params):
+        """(group name, rows ≤ 0) of every inequality group, in the order of ineq()."""
         z = self.unpack(x)
         nrm = models.contact_normal(params)
         y, c, cd, f = z["y"], z["c"], z["cd"], z["f"]
         rob = params["robot"]
         i = self._trans_seg
         jump = cd[i + 1] - cd[i]
-        rows = [jump - rob["velocity_jump"], -jump - rob["velocity_jump"]]
+        rows = [("velocity jump", jump - rob["velocity_jump"]), ("velocity jump", -jump - rob["velocity_jump"])]
         j = self._free_knot
-        rows += [-models.signed_distance(c[j], y[j], params)]
+        rows += [("non-penetration", -models.signed_distance(c[j], y[j], params))]
         j = self._contact_knot
         fn = f[j] @ nrm
-        rows += [-fn, fn - rob["max_force"]]
+        rows += [("pushing force", -fn), ("max force", fn - rob["max_force"])]
         t = models.tangents(nrm)
         if t.shape[0]:
             ft = f[j] @ t.T                                          # (k, ν-1)
             signs = jnp.asarray(_sign_patterns(t.shape[0]))          # (2^(ν-1), ν-1)
-            rows += [ft @ signs.T - models.MU_CONTACT * fn[:, None]]
-        return jnp.concatenate([r.ravel() for r in rows])
+            rows += [("friction pyramid", ft @ signs.T - models.MU_CONTACT * fn[:, None])]
+        return rows
+
+    def row_labels(self, params):
+        """Group name of every row of eq and ineq and of every bounded variable (solver option row_labels)."""
+        x = self.coasting_guess(params)
+        names = lambda rows: np.concatenate([np.full(np.size(r), name, dtype=object) for name, r in rows])
+        s, nu = self.s, self.nu
+        knot = np.full((s.n_knots, len(FIELDS), nu), None, dtype=object)
+        knot[:, FIELDS.index("c")], knot[:, FIELDS.index("cdd")] = "workspace", "acceleration limit"
+        bounds = np.concatenate([knot.ravel(), np.full(s.n_phases, "step length", dtype=object),
+                                 np.full(len(s.stages), "stiffness α", dtype=object)])
+        return {"eq": names(self._eq_rows(x, params)), "ineq": names(self._ineq_rows(x, params)), "bounds": bounds}
 
     # --- bounds and first guess -----------------------------------------------------------
     def bounds(self, params):
@@ -148,6 +171,10 @@ class Transcription:
         return lower, upper
 
     def initial_guess(self, params):
+        """The default first guess: contact timed so that halting fits the workspace (jaxto.guess)."""
+        return self.pack(guess.guess(self, params))
+
+    def coasting_guess(self, params):
         """The object coasting at ẏ_0, the end-effector resting at c_0, ΔT = 0.05 s, α = 5."""
         s = self.s
         ini = params["initial"]

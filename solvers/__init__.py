@@ -23,7 +23,9 @@ __all__ = ["solve", "Result", "STATUSES", "ScaledNLP", "SQP"]
 
 def solve(objective, x0, *, eq=None, ineq=None, lower=None, upper=None, params=None, options=None) -> Result:
     """Solve the NLP from x0 by SQP.  options: ``scale`` (typical |x|, default 1), ``qp`` ("osqp"),
-    ``max_iterations``, ``feasibility_tol``, ``stationarity_tol``, ``verbose``."""
+    ``max_iterations``, ``feasibility_tol``, ``stationarity_tol``, ``verbose``, ``row_labels``
+    ({"eq", "ineq", "bounds"} → a group name per row: a failed solve names the group it could
+    not satisfy in ``info["blocking"]``)."""
     options = dict(options or {})
     qp = options.pop("qp", "osqp")
     if qp != "osqp":
@@ -51,9 +53,18 @@ def run(sqp: SQP, x0) -> Result:
     es, is_ = (np.asarray(nlp.eq_scale), np.asarray(nlp.in_scale))
     mult = {"eq": st["le"] * es / nlp.obj_scale, "ineq": st["li"] * is_ / nlp.obj_scale,
             "bounds": _scatter(st["lb"], sqp.bounded, nlp.n) / s / nlp.obj_scale}
+    info = {"penalty": st["nu"]}
+    if "reason" in st:
+        info["reason"] = st["reason"]
+    if st["d"] is None:              # not one finite point: nothing to report but the start
+        return Result(x=s * st["z"], objective=np.inf, status=st["status"], iterations=st["it"],
+                      constraint_violation=np.inf, kkt_residual=np.inf, multipliers=mult, info=info)
+    info["complementarity"] = st["comp"]
+    if st["status"] != "converged":
+        info.update(sqp.diagnose(st))
     return Result(x=s * st["z"], objective=float(st["d"]["f"]) / nlp.obj_scale, status=st["status"],
                   iterations=st["it"], constraint_violation=st["viol"], kkt_residual=st["stat"],
-                  multipliers=mult, info={"complementarity": st["comp"], "penalty": st["nu"]})
+                  multipliers=mult, info=info)
 
 
 def _scatter(v, idx, n):

@@ -5,7 +5,11 @@ control); a QP for the step; an l1-merit backtracking line search with a second-
 correction against the Maratos effect; multipliers from the polished QP.  When the QP is
 infeasible the step comes from the elastic QP (slacks penalised by the merit weight ν); a
 point where the elastic steps no longer reduce the violation, whatever ν, is reported
-"infeasible".  The object follows the init/step/terminate pattern; state is a dict.
+"infeasible".  A trial point where the functions or their derivatives are not finite is
+rejected like one that does not decrease the merit (shorter steps); no NaN leaves the solver.
+Optional row labels (options["row_labels"]: {"eq", "ineq", "bounds"} → a name per row) let
+a non-converged result name the constraint group it could not satisfy.  The object follows
+the init/step/terminate pattern; state is a dict.
 """
 from __future__ import annotations
 
@@ -18,7 +22,7 @@ from .qp_osqp import OSQPBackend, QPSolution
 
 DEFAULTS = dict(max_iterations=200, feasibility_tol=1e-8, stationarity_tol=1e-6,
                 complementarity_tol=1e-6, armijo=1e-4, max_backtracks=12, nu_max=1e8,
-                stall_iterations=6, verbose=False, damped_retry=True, convex_retry=True)
+                stall_iterations=6, verbose=False, damped_retry=True, convex_retry=True, row_labels=None)
 
 
 class SQP:
@@ -82,18 +86,23 @@ class SQP:
                     status=None, stall=0, polished=False, best=np.inf, d=None, qp_y=None, qp_x=None)
 
     def _evaluate(self, st):
+        """Derivatives and measures at st["z"]; False (st untouched) where any value is not finite."""
         d = self._derivs(st["z"], st["le"], st["li"], self.params)
-        st["d"] = {k: np.asarray(v) for k, v in d.items()}
-        d = st["d"]
+        d = {k: np.asarray(v) for k, v in d.items()}
+        if not all(np.all(np.isfinite(v)) for v in d.values()):
+            return False
+        st["d"] = d
         st["viol"] = self.violation(d["ce"], d["ci"], st["z"])
         st["stat"], st["comp"] = self.kkt(st["z"], d, st["le"], st["li"], st["lb"])
+        return True
 
     def terminate(self, st):
         o = self.o
         if st["status"] is not None:
             return True
-        if st["d"] is None:
-            self._evaluate(st)
+        if st["d"] is None and not self._evaluate(st):
+            st["status"], st["reason"] = "failed", "non-finite values at the initial point"
+            return True
         if (st["viol"] <= o["feasibility_tol"] and st["stat"] <= o["stationarity_tol"]
                 and st["comp"] <= o["complementarity_tol"]):
             st["status"] = "converged"
@@ -139,8 +148,10 @@ class SQP:
         return h
 
     def _merit(self, z, nu):
-        f, ce, ci = self._values(z, self.params)
-        return float(f) + nu * self.l1(np.asarray(ce), np.asarray(ci)), np.asarray(ce), np.asarray(ci)
+        """(l1 merit, ce, ci) at z; the merit is +inf where a value is not finite."""
+        f, ce, ci = (np.asarray(v) for v in self._values(z, self.params))
+        phi = float(f) + nu * self.l1(ce, ci)
+        return (phi if np.isfinite(phi) else np.inf), ce, ci
 
     def step(self, st):
         n, me, mi, nb = self.sizes
@@ -172,20 +183,37 @@ class SQP:
         if found is None:                        # no decrease: take the shortest step tried
             t = 0.5 ** self.o["max_backtracks"]
             found = (np.clip(z + t * sol.x, self.lo, self.hi), t)
-        st["z"], t = found
-        y = sol.y
-        st["le"] = st["le"] + t * (y[:me] - st["le"])
-        st["li"] = np.maximum(st["li"] + t * (y[me:me + mi] - st["li"]), 0.0)
-        st["lb"] = st["lb"] + t * (y[me + mi:] - st["lb"])
-        st["it"] += 1
         viol_before = st["viol"]
-        self._evaluate(st)
+        if not self._accept(st, found, sol):
+            st["status"], st["reason"] = "failed", "no finite point along the step"
+            return st
+        t = st["t"]
         self._watch_infeasibility(st, elastic, viol_before)
         if self.o["verbose"]:
             print(f"{st['it']:4d} f={float(st['d']['f']):+.10e} viol={st['viol']:.2e} stat={st['stat']:.2e} "
                   f"comp={st['comp']:.2e} t={t:.3g} nu={st['nu']:.2g} delta={self.convex.last:.1e} "
                   f"exact={st['polished']}{' elastic' if elastic else ''}")
         return st
+
+    def _accept(self, st, found, sol):
+        """Move to the accepted point, shortening the step while the derivatives there are not finite."""
+        me, mi = self.sizes[1], self.sizes[2]
+        z0, old = st["z"], {k: st[k] for k in ("z", "le", "li", "lb")}
+        z, t = found
+        for _ in range(self.o["max_backtracks"] + 1):
+            y = sol.y
+            st["z"] = z
+            st["le"] = old["le"] + t * (y[:me] - old["le"])
+            st["li"] = np.maximum(old["li"] + t * (y[me:me + mi] - old["li"]), 0.0)
+            st["lb"] = old["lb"] + t * (y[me + mi:] - old["lb"])
+            if np.isfinite(self._merit(z, st["nu"])[0]) and self._evaluate(st):
+                st["it"] += 1
+                st["t"] = t
+                return True
+            t *= 0.5
+            z = np.clip(z0 + t * sol.x, self.lo, self.hi)
+        st.update(old)
+        return False
 
     def _line_search(self, st, d, sol, l, u, a_data, elastic):
         """(accepted z, step fraction t) by l1-merit backtracking with a second-order correction; None if none."""
@@ -202,7 +230,7 @@ class SQP:
             dphi = min(dphi, 0.0)
         trial = np.clip(z + dz, self.lo, self.hi)
         phi_t, ce_t, ci_t = self._merit(trial, nu)
-        if phi_t <= phi0 + self.o["armijo"] * dphi or abs(dphi) <= 1e-14 * (1 + abs(phi0)):
+        if np.isfinite(phi_t) and (phi_t <= phi0 + self.o["armijo"] * dphi or abs(dphi) <= 1e-14 * (1 + abs(phi0))):
             return trial, 1.0
         if not elastic:
             soc = self._second_order(st, d, sol, l, u, a_data, ce_t, ci_t, phi0, dphi)
@@ -252,6 +280,32 @@ class SQP:
             st["stall"] = 0
         if st["stall"] >= self.o["stall_iterations"] and st["nu"] >= self.o["nu_max"]:
             st["status"] = "infeasible"
+
+    def diagnose(self, st):
+        """Where a point fails: the largest violation per labelled constraint group, the worst
+        group ("blocking"), and the groups of active inequalities and bounds by multiplier size."""
+        labels = self.o["row_labels"]
+        if not labels or st["d"] is None:
+            return {}
+        es, is_ = self._unscale
+        d = st["d"]
+        worst, active = {}, {}
+
+        def add(table, names, values):
+            for name, v in zip(np.asarray(names, dtype=object), values):
+                if name is not None and v > table.get(name, 0.0):
+                    table[name] = float(v)
+
+        add(worst, labels.get("eq", ()), np.abs(d["ce"]) / es)
+        add(worst, labels.get("ineq", ()), np.maximum(d["ci"], 0) / is_)
+        add(active, labels.get("ineq", ()), st["li"])
+        if "bounds" in labels:
+            add(active, np.asarray(labels["bounds"], dtype=object)[self.bounded], np.abs(st["lb"]))
+        out = {"violation_by_group": worst,
+               "active_groups": sorted((k for k, v in active.items() if v > 1e-9), key=lambda k: -active[k])}
+        if worst and max(worst.values()) > self.o["feasibility_tol"]:
+            out["blocking"] = max(worst, key=worst.get)
+        return out
 
     def run(self, x0):
         st = self.init(x0)

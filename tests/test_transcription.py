@@ -20,7 +20,7 @@ def small():
 def test_jacobians_match_central_differences(small):
     tr, p = small
     rng = np.random.default_rng(0)
-    x = tr.initial_guess(p) + 0.1 * rng.standard_normal(tr.n)
+    x = tr.coasting_guess(p) + 0.1 * rng.standard_normal(tr.n)
     x = x.at[tr.n_knot_vars:].set(jnp.abs(x[tr.n_knot_vars:]) + 0.05)
     for fn in (tr.eq, tr.ineq, lambda x_, p_: jnp.atleast_1d(tr.objective(x_, p_))):
         J = np.asarray(jax.jacfwd(fn)(x, p))
@@ -32,7 +32,7 @@ def test_jacobians_match_central_differences(small):
 
 def test_object_dynamics_group_holds_and_fails(small):
     tr, p = small
-    z = {k: np.array(v) for k, v in tr.unpack(tr.initial_guess(p)).items()}
+    z = {k: np.array(v) for k, v in tr.unpack(tr.coasting_guess(p)).items()}
     n_seg = tr.s.n_segments
     rows = slice(0, n_seg * tr.nu)              # the first group: y_{i+1} = y_i + h/2 (ẏ_i + ẏ_{i+1})
     ok = np.asarray(tr.eq(tr.pack(z), p))[rows]
@@ -45,7 +45,7 @@ def test_object_dynamics_group_holds_and_fails(small):
 def test_cdds_group_holds_on_the_exact_discrete_solution(small):
     tr, p = small
     s = tr.s
-    z = {k: np.array(v) for k, v in tr.unpack(tr.initial_guess(p)).items()}
+    z = {k: np.array(v) for k, v in tr.unpack(tr.coasting_guess(p)).items()}
     n = -np.asarray(p["initial"]["velocity"]) / np.linalg.norm(p["initial"]["velocity"])
     alpha, h, fdes = 3.0, 0.05, float(p["force"]["desired"][0])
     z["alpha"][:] = alpha
@@ -78,13 +78,13 @@ def test_cdds_group_holds_on_the_exact_discrete_solution(small):
 
 def test_inequalities_hold_inside_and_fail_outside(small):
     tr, p = small
-    z = {k: np.array(v) for k, v in tr.unpack(tr.initial_guess(p)).items()}
+    z = {k: np.array(v) for k, v in tr.unpack(tr.coasting_guess(p)).items()}
     g = np.asarray(tr.ineq(tr.pack(z), p))
     assert np.max(g) <= 0                       # at rest, clear of the object, no force: all hold
     j = int(tr.s.knots("free")[1])
     z["c"][j] = z["y"][j] + np.array([0.0, 0.05, 0.0])   # end-effector inside the box (d < 0)
     assert np.max(np.asarray(tr.ineq(tr.pack(z), p))) > 0
-    z = {k: np.array(v) for k, v in tr.unpack(tr.initial_guess(p)).items()}
+    z = {k: np.array(v) for k, v in tr.unpack(tr.coasting_guess(p)).items()}
     k = int(tr.s.knots("contact")[1])
     z["f"][k] = np.array([0.0, 5.0, 0.0])      # pulling (n·f < 0, n = −ŷ)
     assert np.max(np.asarray(tr.ineq(tr.pack(z), p))) > 0

@@ -1,0 +1,180 @@
+"""A physically consistent first guess: the plan a simple rule would make, for the SQP to start from.
+
+The coasting guess of DESIGN.md (object coasting, end-effector resting) violates the contact
+kinematics at every contact knot, and from it the SQP spent most tasks of the envelope in
+poor regions.  This guess instead makes contact at a point chosen so that halting fits the
+workspace, with the cd-DS force of α = 5 from zero at first contact; it pushes back to the
+goal position if there is one.  The object's trajectory integrates the trapezoidal dynamics
+exactly (rolling friction aside), the end-effector rides on it in contact and follows a
+quintic from rest to the contact state in free motion.  Pure JAX of the parameters; the
+Python loop runs over phases only (static).
+"""
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import models
+from .phases import CONTACT
+
+ALPHA = 5.0        # the first guess of every α (DESIGN.md)
+DT_FREE = 0.05     # ΔT of phases the rule has no duration for
+
+
+def _halt_time(v, f_d, mass, alpha):
+    """Time for the cd-DS force rising from zero towards f_d to stop mass·v (Newton on the closed form)."""
+    t = mass * v / f_d + 2.0 / alpha
+    for _ in range(6):
+        e = jnp.exp(-alpha * t)
+        impulse = f_d * (t - 2.0 / alpha + (2.0 + alpha * t) * e / alpha)
+        force = f_d * (1.0 - (1.0 + alpha * t) * e)
+        t = t - (impulse - mass * v) / jnp.maximum(force, 1e-9)
+    return t
+
+
+def _halt_distance(t, v, f_d, mass, alpha):
+    e = jnp.exp(-alpha * t)
+    y = t**2 / 2 - 2 * t / alpha + 3 / alpha**2 - (3 + alpha * t) * e / alpha**2
+    return v * t - f_d / mass * y
+
+
+def _quintic(p0, p1, v1, duration, tau):
+    """Position, velocity, acceleration at times tau of the quintic from rest at p0 to (p1, v1, a = 0)."""
+    def pos(t):
+        s = t / duration
+        h1 = 10 * s**3 - 15 * s**4 + 6 * s**5
+        hv = duration * (-4 * s**3 + 7 * s**4 - 3 * s**5)
+        return p0 + h1 * (p1 - p0) + hv * v1
+
+    vel = jax.jacfwd(pos)
+    return jax.vmap(pos)(tau), jax.vmap(vel)(tau), jax.vmap(jax.jacfwd(vel))(tau)
+
+
+def durations(s, params):
+    """ΔT per phase: free motion until the chosen contact, halting until the object stops, pushing to y*."""
+    ini, rob = params["initial"], params["robot"]
+    v0 = ini["velocity"]
+    speed = jnp.linalg.norm(v0)
+    m = v0 / speed                                         # direction of motion (−n)
+    mass, b = params["object"]["mass"], params["object"]["half_size"]
+    lo_t, hi_t = params["timing"]["dt"][0], params["timing"]["dt"][1]
+    hi_m = jnp.sum(jnp.maximum(rob["workspace_hi"] * m, rob["workspace_lo"] * m))
+    lo_m = jnp.sum(jnp.minimum(rob["workspace_hi"] * m, rob["workspace_lo"] * m))
+    f_d = {st: params["force"]["desired"][i] for i, st in enumerate(s.force_stages)}
+    alpha = stage_alphas(s, params)
+    total = {}
+    halt = push = None
+    length = hi_m - lo_m
+    if -1 in f_d:
+        halt = _halt_time(speed, f_d[-1], mass, alpha[-1])
+        total[-1] = halt
+    face0 = ini["position"] @ m + b
+    reach = _halt_distance(halt, speed, f_d[-1], mass, alpha[-1]) if halt is not None else 0.0
+    contact = jnp.clip(hi_m - reach - 0.1 * length, lo_m, hi_m)
+    n_free = sum(p.knots for p in s.phases[: _first_contact_phase(s)])
+    if n_free:
+        total[0] = jnp.clip((contact - face0) / speed, n_free * lo_t, n_free * hi_t)
+    if 1 in f_d and s.goal_position:
+        stop = face0 - b + speed * total.get(0, 0.0) + reach
+        dist = jnp.maximum(stop - params["goal"]["position"] @ m, 0.01)
+        push = jnp.sqrt(2 * mass * dist / f_d[1])
+        total[1] = push
+    knots = {}
+    for i, p in enumerate(s.phases):
+        key = p.stage if p.mode == CONTACT else (0 if i < _first_contact_phase(s) else None)
+        knots[key] = knots.get(key, 0) + p.knots
+    out = []
+    for i, p in enumerate(s.phases):
+        key = p.stage if p.mode == CONTACT else (0 if i < _first_contact_phase(s) else None)
+        dt = total[key] / knots[key] if key in total else DT_FREE
+        out.append(jnp.clip(dt, lo_t, hi_t))
+    return jnp.stack(out)
+
+
+def stage_alphas(s, params):
+    """α per force stage: halting as softly as lets it take 75 % of the workspace's extent along
+    the motion (bisection on log α), pushing as stiffly as allowed (what the cost rewards)."""
+    v0 = params["initial"]["velocity"]
+    speed = jnp.linalg.norm(v0)
+    m = v0 / speed
+    rob = params["robot"]
+    length = jnp.sum(jnp.abs(rob["workspace_hi"] - rob["workspace_lo"]) * jnp.abs(m))
+    a_lo, a_hi = jnp.log(params["force"]["alpha"][0]), jnp.log(params["force"]["alpha"][1])
+    out = {1: jnp.exp(a_hi)}
+    if -1 in s.force_stages:
+        f_d, mass = params["force"]["desired"][s.force_stages.index(-1)], params["object"]["mass"]
+
+        def reach(log_a):
+            a = jnp.exp(log_a)
+            return _halt_distance(_halt_time(speed, f_d, mass, a), speed, f_d, mass, a)
+
+        lo, hi = a_lo, a_hi
+        for _ in range(24):                                 # the halting distance falls with α
+            mid = (lo + hi) / 2
+            far = reach(mid) > 0.75 * length
+            lo, hi = jnp.where(far, mid, lo), jnp.where(far, hi, mid)
+        out[-1] = jnp.exp(hi)
+    return out
+
+
+def _first_contact_phase(s):
+    return next(i for i, p in enumerate(s.phases) if p.mode == CONTACT)
+
+
+def guess(tr, params):
+    """The decision-vector dict (as Transcription.unpack gives) of the rule's plan."""
+    s = tr.s
+    ini = params["initial"]
+    n = models.contact_normal(params)
+    mass = params["object"]["mass"]
+    dt = durations(s, params)
+    h = dt[s.segment_phase]
+    t = jnp.concatenate([jnp.zeros(1), jnp.cumsum(h)])
+    # normal force: zero in free motion; the cd-DS closed form within each contact phase
+    fn, fdot = jnp.zeros(s.n_knots), jnp.zeros(s.n_knots)
+    e, edot, k = 0.0, 0.0, 0
+    stage_force = {st: params["force"]["desired"][i] for i, st in enumerate(s.force_stages)}
+    alphas = stage_alphas(s, params)
+    for p in s.phases:
+        idx = np.arange(k, k + p.knots + (1 if k + p.knots == s.n_segments else 0))
+        if p.mode == CONTACT:
+            f_d = stage_force[p.stage]
+            if k == 0 or s.knot_mode[k - 1] != CONTACT:
+                e, edot = -f_d, 0.0                        # the first contact knot carries no force
+            else:
+                e, edot = e + prev_fd - f_d, edot
+            a = alphas[p.stage]
+            tau = t[idx] - t[k]
+            decay = jnp.exp(-a * tau)
+            fn = fn.at[idx].set(f_d + (e + (edot + a * e) * tau) * decay)
+            fdot = fdot.at[idx].set((edot - a * (edot + a * e) * tau) * decay)
+            end = t[k + p.knots] - t[k]
+            e, edot = ((e + (edot + a * e) * end) * jnp.exp(-a * end),
+                       (edot - a * (edot + a * e) * end) * jnp.exp(-a * end))
+            prev_fd = f_d
+        k += p.knots
+    in_contact = jnp.asarray(s.knot_mode == CONTACT, float)
+    f = (fn * in_contact)[:, None] * n
+    fd = (fdot * in_contact)[:, None] * n if tr.aware else jnp.zeros_like(f)
+    # the object: trapezoidal integration of a = f / M (exact for the discrete dynamics)
+    a = f / mass
+    yd = ini["velocity"] + jnp.concatenate([jnp.zeros((1, tr.nu)), jnp.cumsum(h[:, None] / 2 * (a[:-1] + a[1:]), 0)])
+    y = ini["position"] + jnp.concatenate([jnp.zeros((1, tr.nu)), jnp.cumsum(h[:, None] / 2 * (yd[:-1] + yd[1:]), 0)])
+    # the end-effector: on the object in contact; before it, a quintic to the state that the
+    # transition segment (c_{k} = c_{k-1} + h ċ_{k-1}, no velocity jump) requires at knot k-1
+    c, cd, cdd = models.contact_point(y, params), yd, a
+    kc = int(np.argmax(s.knot_mode == CONTACT))
+    if kc > 0:
+        hk = h[kc - 1]
+        target = c[kc] - hk * yd[kc]
+        free = np.arange(kc)
+        pc, vc, ac = _quintic(ini["ee_position"], target, yd[kc], jnp.maximum(t[kc - 1], 1e-3), t[free])
+        lo, hi = params["robot"]["workspace_lo"], params["robot"]["workspace_hi"]
+        c, cd, cdd = c.at[free].set(jnp.clip(pc, lo, hi)), cd.at[free].set(vc), cdd.at[free].set(ac)
+    after = np.flatnonzero((s.knot_mode != CONTACT) & (np.arange(s.n_knots) > kc))
+    if after.size:                                       # free motion after contact: hold still
+        last = c[after[0] - 1]
+        c, cd, cdd = c.at[after].set(last), cd.at[after].set(0.0), cdd.at[after].set(0.0)
+    return {"y": y, "yd": yd, "c": c, "cd": cd, "cdd": cdd, "f": f, "fd": fd, "dt": dt,
+            "alpha": jnp.stack([alphas[st] for st in s.stages]) if s.stages else jnp.zeros(0)}
