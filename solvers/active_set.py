@@ -66,6 +66,8 @@ class ActiveSetPolish:
                 return None        # inconsistent working set (dependent rows, an infeasible QP)
             over = np.where(fin_u & ~eq & ~upper, (r - u) / scale, 0.0)
             under = np.where(fin_l & ~eq & ~lower, (l - r) / scale, 0.0)
+            if m == 0:                          # nothing but the objective: the Newton step
+                return d, y, (upper, lower)
             k_over, k_under = int(np.argmax(over)), int(np.argmax(under))
             if max(over[k_over], under[k_under]) > 1e-9:
                 if over[k_over] >= under[k_under]:

@@ -4,8 +4,8 @@ Each iteration: sparse derivatives from JAX; P = exact Lagrangian Hessian + δI 
 control); a QP for the step; an l1-merit backtracking line search with a second-order
 correction against the Maratos effect; multipliers from the polished QP.  When the QP is
 infeasible the step comes from the elastic QP (slacks penalised by the merit weight ν); a
-point where the elastic steps no longer reduce the violation, whatever ν, is reported
-"infeasible".  A trial point where the functions or their derivatives are not finite is
+point where the elastic steps no longer reduce the violation, whatever ν, and where the
+linearised constraints offer no step that would, is reported "infeasible".  A trial point where the functions or their derivatives are not finite is
 rejected like one that does not decrease the merit (shorter steps); no NaN leaves the solver.
 Optional row labels (options["row_labels"]: {"eq", "ineq", "bounds"} → a name per row) let
 a non-converged result name the constraint group it could not satisfy.  The object follows
@@ -278,8 +278,25 @@ class SQP:
             st["nu"] = min(self.o["nu_max"], st["nu"] * 10)
         else:
             st["stall"] = 0
-        if st["stall"] >= self.o["stall_iterations"] and st["nu"] >= self.o["nu_max"]:
+        if (st["stall"] >= self.o["stall_iterations"] and st["nu"] >= self.o["nu_max"]
+                and self._violation_stationary(st)):
             st["status"] = "infeasible"
+
+    def _violation_stationary(self, st):
+        """Whether the linearised constraints admit no step (within the bounds) that reduces their
+        l1 violation by over 1e-4 of it: a stationary point of the violation, the first-order
+        certificate of infeasibility (the elastic QP with no objective; True if it fails to solve)."""
+        n, me, mi, nb = self.sizes
+        d, z = st["d"], st["z"]
+        p_data = np.where(self.nlp.h.rows == self.nlp.h.cols, 1e-6, 0.0)
+        l = np.concatenate([-d["ce"], np.full(mi, -np.inf), self.lo[self.bounded] - z[self.bounded]])
+        u = np.concatenate([-d["ce"], -d["ci"], self.hi[self.bounded] - z[self.bounded]])
+        sol = self.elastic.solve(p_data, {**d, "g": np.zeros(n)}, l, u, 1.0)
+        if sol.status not in ("solved", "inaccurate"):
+            return True
+        lin = self._linear_part(d, sol.x)
+        before = self.l1(d["ce"], d["ci"])
+        return before - self.l1(d["ce"] + lin[:me], d["ci"] + lin[me:]) <= 1e-4 * before
 
     def diagnose(self, st):
         """Where a point fails: the largest violation per labelled constraint group, the worst

@@ -9,3 +9,9 @@ def halt():
     from jaxto.planner import Planner
     planner, params = Planner.from_scenario("halt")
     return planner, params, planner.solve(params)
+
+
+@pytest.fixture(scope="session")
+def halt_push():
+    from jaxto.planner import Planner
+    return Planner.from_scenario("halt_push")
