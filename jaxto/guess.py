@@ -3,8 +3,9 @@
 The coasting guess of DESIGN.md (object coasting, end-effector resting) violates the contact
 kinematics at every contact knot, and from it the SQP spent most tasks of the envelope in
 poor regions.  This guess instead makes contact at a point chosen so that halting fits the
-workspace, with the cd-DS force of α = 5 from zero at first contact; it pushes back to the
-goal position if there is one.  The object's trajectory integrates the trapezoidal dynamics
+workspace: halting with the softest cd-DS (the smallest α) whose force, rising from zero at
+first contact, stops the object within 75 % of the workspace's extent; pushing back to the
+goal position, if there is one, as stiffly as allowed.  The object's trajectory integrates the trapezoidal dynamics
 exactly (rolling friction aside), the end-effector rides on it in contact and follows a
 quintic from rest to the contact state in free motion.  Pure JAX of the parameters; the
 Python loop runs over phases only (static).
@@ -18,7 +19,6 @@ import numpy as np
 from . import models
 from .phases import CONTACT
 
-ALPHA = 5.0        # the first guess of every α (DESIGN.md)
 DT_FREE = 0.05     # ΔT of phases the rule has no duration for
 
 
@@ -64,7 +64,7 @@ def durations(s, params):
     f_d = {st: params["force"]["desired"][i] for i, st in enumerate(s.force_stages)}
     alpha = stage_alphas(s, params)
     total = {}
-    halt = push = None
+    halt = None
     length = hi_m - lo_m
     if -1 in f_d:
         halt = _halt_time(speed, f_d[-1], mass, alpha[-1])
@@ -78,8 +78,7 @@ def durations(s, params):
     if 1 in f_d and s.goal_position:
         stop = face0 - b + speed * total.get(0, 0.0) + reach
         dist = jnp.maximum(stop - params["goal"]["position"] @ m, 0.01)
-        push = jnp.sqrt(2 * mass * dist / f_d[1])
-        total[1] = push
+        total[1] = jnp.sqrt(2 * mass * dist / f_d[1])
     knots = {}
     for i, p in enumerate(s.phases):
         key = p.stage if p.mode == CONTACT else (0 if i < _first_contact_phase(s) else None)

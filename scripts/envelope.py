@@ -68,7 +68,7 @@ def run_scenario(name: str, n: int, seed: int, options=None) -> list[dict]:
         rows.append(dict(scenario=name, task=k, **{key: round(v, 4) for key, v in task.items()},
                          status=plan.status, iterations=plan.iterations, objective=plan.objective,
                          seconds=plan.solve_seconds, violation=plan.constraint_violation,
-                         blocking=plan.info.get("blocking") if hasattr(plan, "info") else None,
+                         blocking=plan.info.get("blocking"),
                          ipopt_status=ref["status"], ipopt_objective=ref["objective"], rel_diff=rel))
         r = rows[-1]
         print(f"{name:9s} {k:3d} M={task['mass']:5.1f} v={task['speed']:.2f} ws=[{task['lo']:.2f},{task['hi']:.2f}] "

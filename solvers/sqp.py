@@ -161,7 +161,7 @@ class SQP:
         u = np.concatenate([-d["ce"], -d["ci"], self.hi[self.bounded] - z[self.bounded]])
         sol, elastic = self._subproblem(st, d, a_data, l, u)
         if sol is None:
-            st["status"] = "failed"
+            st["status"], st["reason"] = "failed", "the elastic QP failed"
             return st
         found = self._line_search(st, d, sol, l, u, a_data, elastic)
         floor = 1e-2
@@ -177,7 +177,7 @@ class SQP:
             # the exact-Hessian step is no descent direction here: take the convexified QP's step
             sol, elastic = self._subproblem(st, d, a_data, l, u, convex=True)
             if sol is None:
-                st["status"] = "failed"
+                st["status"], st["reason"] = "failed", "the elastic QP failed"
                 return st
             found = self._line_search(st, d, sol, l, u, a_data, elastic)
         if found is None:                        # no decrease: take the shortest step tried
@@ -329,6 +329,6 @@ class SQP:
         while not self.terminate(st):
             try:
                 st = self.step(st)
-            except FloatingPointError:          # non-finite derivatives: nothing sound to step on
-                st["status"] = "failed"
+            except FloatingPointError as e:     # no shift gives the QP the wanted inertia
+                st["status"], st["reason"] = "failed", str(e)
         return st

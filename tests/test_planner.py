@@ -35,13 +35,13 @@ def test_halt_physics_invariants(halt):
     assert np.all(x >= lo - 1e-8) and np.all(x <= hi + 1e-8)
 
 
-def test_halt_push_workspace_sweep():
+def test_halt_push_workspace_sweep(halt_push):
     """Growing the workspace lowers α−1 and lengthens contact; α+1 stays at its bound (the paper).
 
     Solved by continuation from the widest workspace down (each solve warm-started from the
-    previous plan): from the default guess the 0.7 m task does not converge yet.
+    previous plan), as a study would.
     """
-    planner, params = Planner.from_scenario("halt_push")
+    planner, params = halt_push
     alphas, durations, x = [], [], None
     for hi in (1.0, 0.9, 0.8, 0.7):
         plan = planner.solve(scenario.set_path(params, "robot.workspace_hi.1", hi), x0=x)
