@@ -6,6 +6,7 @@ seven knot quantities are y, ẏ, c, ċ, c̈, f, ḟ.  Every function here is pu
 """
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -146,14 +147,19 @@ class Transcription:
 
     def row_labels(self, params):
         """Group name of every row of eq and ineq and of every bounded variable (solver option row_labels)."""
-        x = self.coasting_guess(params)
-        names = lambda rows: np.concatenate([np.full(np.size(r), name, dtype=object) for name, r in rows])
+        x = jnp.zeros(self.n)
+
+        def names(rows_fn):                     # traced for shapes only (eager evaluation is slow)
+            found = []
+            shapes = jax.eval_shape(lambda x_: [found.append(k) or r for k, r in rows_fn(x_, params)], x)
+            return np.concatenate([np.full(int(np.prod(r.shape)), k, dtype=object) for k, r in zip(found, shapes)])
+
         s, nu = self.s, self.nu
         knot = np.full((s.n_knots, len(FIELDS), nu), None, dtype=object)
         knot[:, FIELDS.index("c")], knot[:, FIELDS.index("cdd")] = "workspace", "acceleration limit"
         bounds = np.concatenate([knot.ravel(), np.full(s.n_phases, "step length", dtype=object),
                                  np.full(len(s.stages), "stiffness α", dtype=object)])
-        return {"eq": names(self._eq_rows(x, params)), "ineq": names(self._ineq_rows(x, params)), "bounds": bounds}
+        return {"eq": names(self._eq_rows), "ineq": names(self._ineq_rows), "bounds": bounds}
 
     # --- bounds and first guess -----------------------------------------------------------
     def bounds(self, params):
