@@ -38,6 +38,7 @@ class Planner:
             self.jit = JitPlanner(structure, p, self.options)
             self.nlp = self.jit.nlp
         else:
+            self.options = {"row_labels": self.tr.row_labels(p), **self.options}
             self.nlp = ScaledNLP(self.tr.objective, self.tr.eq, self.tr.ineq, self.tr.n, p,
                                  self.tr.typical_scale(p), self.tr.initial_guess(p))
 
@@ -77,7 +78,7 @@ def to_plan(structure: Structure, tr: Transcription, res, params) -> Plan:
                 normal=np.asarray(models.contact_normal(params)),
                 mass=float(params["object"]["mass"]),
                 constraint_violation=res.constraint_violation, kkt_residual=res.kkt_residual,
-                x=np.asarray(res.x))
+                x=np.asarray(res.x), info=dict(res.info))
 
 
 def plan(source, options=None) -> Plan:
