@@ -1,0 +1,38 @@
+"""The bridge from a Plan to `sims`: the scene, initial state, workspace and reference as plain arrays."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sims import controller
+from sims.scene import Scene
+
+
+def scene(plan, params, **kw) -> Scene:
+    return Scene(dim=len(plan.normal), object_mass=plan.mass,
+                 half_size=float(params["object"]["half_size"]), **kw)
+
+
+def initial_state(sc: Scene, params, velocity_scale=1.0):
+    """(qpos, qvel) of the task; velocity_scale multiplies the object's true initial velocity."""
+    i = params["initial"]
+    n = -np.asarray(i["velocity"]) / np.linalg.norm(np.asarray(i["velocity"]))
+    return sc.initial_state(np.asarray(i["position"]), velocity_scale * np.asarray(i["velocity"]),
+                            np.asarray(i["ee_position"]), n)
+
+
+def workspace(params):
+    return np.asarray(params["robot"]["workspace_lo"]), np.asarray(params["robot"]["workspace_hi"])
+
+
+def steps_for(plans, sc: Scene, hold=1.0) -> int:
+    """Physics steps covering the longest plan and `hold` seconds after it."""
+    return int(math.ceil((max(p.time[-1] for p in plans) + hold) / sc.timestep))
+
+
+def reference(plan, sc: Scene, steps) -> controller.Reference:
+    n = plan.normal
+    return controller.playback(plan.time, plan.traj["c"], plan.traj["cd"], plan.traj["cdd"],
+                               plan.traj["f"] @ n, plan.traj["fd"] @ n, plan.stiffness, n, plan.mass,
+                               sc.timestep, steps, ee_mass=sc.ee_mass)

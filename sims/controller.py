@@ -1,0 +1,98 @@
+"""The impedance controller that plays a plan, and the compliance-only baseline.
+
+u = K (c_ref − c) + B (ċ_ref − ċ) + m_e c̈_ref, computed at every physics step. Until a contact
+force is actually measured the controller stays stiff (K_free, no force offset), so a late or
+early object does not meet a soft end-effector in the air; from then on it takes the stage's
+K_l = M α_l², B_l = 2 sqrt(M K_l), and a reference pushed into the object by the planned
+deformation, c_ref = c_plan + (n·f_plan / K) n, so that the spring delivers the planned force.
+Once the plan is over the end-effector holds its last position, with no force offset.
+
+A reference is plain arrays (one row per physics step) so that rollouts can vmap over it;
+`control` takes the array module (numpy for the C engine, jax.numpy for MJX), so both engines
+run the same law.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+CONTACT_FORCE = 0.1   # N: a measured normal force above this counts as contact (latches the stage gains)
+
+
+class Reference(NamedTuple):
+    c: np.ndarray          # (T, ν) planned tip point
+    cd: np.ndarray         # (T, ν)
+    cdd: np.ndarray        # (T, ν) feed-forward acceleration
+    fn: np.ndarray         # (T,) planned normal force n·f
+    stiffness: np.ndarray  # (T,) K once in contact
+    damping: np.ndarray    # (T,) B once in contact
+    k_free: np.ndarray     # () stiffness before contact is measured
+    b_free: np.ndarray     # ()
+    normal: np.ndarray     # (ν,) contact normal n
+
+
+def control(xp, ref_t: Reference, c, cd, latched, ee_mass):
+    """The actuator force at one step; ref_t holds that step's row of a Reference."""
+    k = xp.where(latched, ref_t.stiffness, ref_t.k_free)
+    b = xp.where(latched, ref_t.damping, ref_t.b_free)
+    push = xp.where(latched, ref_t.fn / k, 0.0)
+    c_ref = ref_t.c + push * ref_t.normal
+    return k * (c_ref - c) + b * (ref_t.cd - cd) + ee_mass * ref_t.cdd
+
+
+def hermite(t, knots, p, v):
+    """Cubic Hermite interpolation of values p with derivatives v at knots, and its derivative, at times t."""
+    i = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(knots) - 2)
+    h = (knots[i + 1] - knots[i])[:, None]
+    s = np.clip((t - knots[i])[:, None] / h, 0.0, 1.0)
+    p0, p1, v0, v1 = p[i], p[i + 1], v[i] * h, v[i + 1] * h
+    val = (2 * s**3 - 3 * s**2 + 1) * p0 + (s**3 - 2 * s**2 + s) * v0 + (-2 * s**3 + 3 * s**2) * p1 + (s**3 - s**2) * v1
+    der = ((6 * s**2 - 6 * s) * p0 + (3 * s**2 - 4 * s + 1) * v0 + (-6 * s**2 + 6 * s) * p1 + (3 * s**2 - 2 * s) * v1) / h
+    return val, der
+
+
+def playback(knot_time, c, cd, cdd, fn, fdn, stiffness, normal, mass, timestep, steps,
+             k_free=5000.0, ee_mass=2.0) -> Reference:
+    """The Reference of a plan given at its knots, one row per physics step, holding still after the plan.
+
+    stiffness: K at each knot, NaN at free knots (they take the next contact stage's K); all NaN
+    (a plan without a force model) keeps the free-motion gains throughout.
+    k_free: the free-motion stiffness, critically damped for the end-effector's mass.
+    """
+    knot_time = np.asarray(knot_time, np.float64)
+    t = (np.arange(steps) + 1) * timestep          # a row drives the step that ends at t
+    end = t > knot_time[-1]
+    tc = np.minimum(t, knot_time[-1])
+    cr, cdr = hermite(tc, knot_time, np.asarray(c), np.asarray(cd))
+    fr, _ = hermite(tc, knot_time, np.asarray(fn)[:, None], np.asarray(fdn)[:, None])
+    cddr = np.stack([np.interp(tc, knot_time, a) for a in np.asarray(cdd).T], axis=1)
+    cdr[end], cddr[end], fr[end] = 0.0, 0.0, 0.0
+    b_free = 2 * np.sqrt(ee_mass * k_free)
+    k_knot = np.asarray(stiffness, np.float64)
+    contact = np.flatnonzero(~np.isnan(k_knot))
+    if len(contact) == 0:                          # no stiffness in the plan (impact-agnostic): stay stiff
+        k, b = np.full(steps, k_free), np.full(steps, b_free)
+    else:
+        k_knot = k_knot[contact[np.clip(np.searchsorted(contact, np.arange(len(k_knot))), 0, len(contact) - 1)]]
+        k = k_knot[np.clip(np.searchsorted(knot_time, tc, side="right") - 1, 0, len(knot_time) - 1)]
+        b = 2 * np.sqrt(mass * k)
+    return _reference(cr, cdr, cddr, fr[:, 0], k, b, k_free, b_free, normal)
+
+
+def compliance(c0, stiffness, mass, normal, steps) -> Reference:
+    """Compliance-only: wait at c0 with no desired force and a constant K, critically damped for the object's mass."""
+    c = np.tile(np.asarray(c0, np.float64), (steps, 1))
+    z, k = np.zeros_like(c), np.full(steps, float(stiffness))
+    b = 2 * np.sqrt(mass * k)
+    return _reference(c, z, z, np.zeros(steps), k, b, stiffness, b[0], normal)
+
+
+def _reference(c, cd, cdd, fn, k, b, k_free, b_free, normal) -> Reference:
+    f32 = lambda a: np.asarray(a, np.float32)  # noqa: E731
+    return Reference(f32(c), f32(cd), f32(cdd), f32(fn), f32(k), f32(b), f32(k_free), f32(b_free), f32(normal))
+
+
+def stack(refs) -> Reference:
+    """A batch of References of one length (for vmap)."""
+    return Reference(*(np.stack(x) for x in zip(*refs)))

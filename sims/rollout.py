@@ -1,0 +1,81 @@
+"""Batched MJX rollouts: `lax.scan` over `mjx.step`, `vmap` over initial states and references, in float32.
+
+Each step the controller reads the tip state, sets the actuators, steps, and reads the contact
+force from MuJoCo's contact solution (the constraint force of the tip–box pair projected on n).
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from mujoco import mjx
+
+from .controller import CONTACT_FORCE, Reference, control
+from .scene import Scene
+
+
+class Trace(NamedTuple):
+    """One row per physics step, recorded after the step (at time (k+1)·timestep)."""
+    y: np.ndarray      # (..., T, ν) object position
+    yd: np.ndarray     # (..., T, ν)
+    c: np.ndarray      # (..., T, ν) tip point (the plan's c)
+    cd: np.ndarray     # (..., T, ν)
+    force: np.ndarray  # (..., T) normal contact force on the object, n·f
+
+
+def _f32(tree):
+    """Cast a pytree's floating arrays to float32."""
+    return jax.tree.map(lambda a: a.astype(jnp.float32) if jnp.issubdtype(a.dtype, jnp.floating) else a, tree)
+
+
+def contact_normal_force(d, normal):
+    """n·f on the object from MJX's contact solution (one condim-1 pair: one constraint row)."""
+    con = d._impl.contact
+    return d._impl.efc_force[con.efc_address[0]] * (con.frame[0, 0] @ normal)
+
+
+def make_rollout(scene: Scene):
+    """A jitted function (Reference batch, qpos0 (B, nq), qvel0 (B, nv)) → Trace batch."""
+    with jax.enable_x64(False):
+        mx = _f32(mjx.put_model(scene.model()))
+    nu, r, me = scene.dim, scene.tip_radius, scene.ee_mass
+
+    def one(ref: Reference, qpos0, qvel0):
+        d0 = _f32(mjx.make_data(mx)).replace(qpos=qpos0, qvel=qvel0)
+
+        def step(carry, ref_t):
+            d, latched = carry
+            c = d.qpos[nu:] + r * ref_t.normal
+            u = control(jnp, ref_t, c, d.qvel[nu:], latched, me)
+            d = mjx.step(mx, d.replace(ctrl=u.astype(jnp.float32)))
+            fn = contact_normal_force(d, ref_t.normal)
+            row = (d.qpos[:nu], d.qvel[:nu], d.qpos[nu:] + r * ref_t.normal, d.qvel[nu:], fn)
+            return (d, latched | (fn > CONTACT_FORCE)), row
+
+        rows_in = (ref.c, ref.cd, ref.cdd, ref.fn, ref.stiffness, ref.damping)
+
+        def step_row(carry, row):
+            c, cd, cdd, fn, k, b = row
+            return step(carry, ref._replace(c=c, cd=cd, cdd=cdd, fn=fn, stiffness=k, damping=b))
+
+        _, rows = jax.lax.scan(step_row, (d0, jnp.array(False)), rows_in)
+        return Trace(*rows)
+
+    batched = jax.jit(jax.vmap(one))
+
+    def rollout(refs: Reference, qpos0, qvel0) -> Trace:
+        with jax.enable_x64(False):          # MJX in float32, whatever the planner enabled
+            return batched(jax.tree.map(lambda a: jnp.asarray(a, jnp.float32), refs),
+                           jnp.asarray(qpos0, jnp.float32), jnp.asarray(qvel0, jnp.float32))
+
+    return rollout
+
+
+def run(scene: Scene, refs: Reference, qpos0, qvel0, rollout=None) -> Trace:
+    """Roll out a batch (leading axis) and return the traces as numpy float32."""
+    rollout = rollout or make_rollout(scene)
+    out = rollout(refs, qpos0, qvel0)
+    return Trace(*(np.asarray(a) for a in out))
+

@@ -1,0 +1,74 @@
+"""The scene, built in code: an object box and an end-effector tip on slide joints, one rigid frictionless contact.
+
+No gravity: the object slides on an implicit frictionless table. The end-effector is a body of
+apparent mass m_e with a spherical tip, driven by one force actuator per axis. The only
+contact is an explicit tip–box pair with condim="1" (frictionless; in MJX condim 3 with zero
+friction gives no force at all) and a stiff solref, so an unplanned impact is violent.
+
+Coordinates follow the plan: c is the tip's surface point facing the object, so the tip's
+centre sits at c − r n (n: the contact normal, from the end-effector towards the object), and
+the signed distance is d = −n·(c − y) − b.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+
+AXES = ("x", "y", "z")
+
+
+@dataclasses.dataclass(frozen=True)
+class Scene:
+    dim: int = 3
+    object_mass: float = 20.0
+    half_size: float = 0.1
+    ee_mass: float = 2.0
+    tip_radius: float = 0.01
+    timestep: float = 5e-4
+    solref: tuple = (0.002, 1.0)
+
+    def xml(self) -> str:
+        def joints(prefix):
+            return "".join(f'<joint name="{prefix}{a}" type="slide" axis="{" ".join("1" if i == j else "0" for j in range(3))}"/>'
+                           for i, a in enumerate(AXES[:self.dim]))
+
+        b, r = self.half_size, self.tip_radius
+        inertia = lambda m, s: " ".join([f"{m * s * s:.6g}"] * 3)  # noqa: E731 (no rotation: any positive value)
+        motors = "".join(f'<motor joint="e{a}" gear="1"/>' for a in AXES[:self.dim])
+        return f"""<mujoco model="jaxto_halt">
+  <option timestep="{self.timestep}" gravity="0 0 0"/>
+  <worldbody>
+    <body name="object">{joints("o")}
+      <inertial pos="0 0 0" mass="{self.object_mass}" diaginertia="{inertia(self.object_mass, b)}"/>
+      <geom name="box" type="box" size="{b} {b} {b}" contype="0" conaffinity="0"/>
+    </body>
+    <body name="ee">{joints("e")}
+      <inertial pos="0 0 0" mass="{self.ee_mass}" diaginertia="{inertia(self.ee_mass, r)}"/>
+      <geom name="tip" type="sphere" size="{r}" contype="0" conaffinity="0"/>
+    </body>
+  </worldbody>
+  <contact>
+    <pair geom1="tip" geom2="box" condim="1" solref="{self.solref[0]} {self.solref[1]}"/>
+  </contact>
+  <actuator>{motors}</actuator>
+</mujoco>"""
+
+    def model(self) -> mujoco.MjModel:
+        return mujoco.MjModel.from_xml_string(self.xml())
+
+    def initial_state(self, y0, yd0, c0, normal):
+        """(qpos, qvel) with the object at y0 moving at yd0 and the tip's surface point at c0, at rest."""
+        n = np.asarray(normal, np.float64)
+        qpos = np.concatenate([y0, np.asarray(c0) - self.tip_radius * n])
+        qvel = np.concatenate([yd0, np.zeros(self.dim)])
+        return qpos.astype(np.float32), qvel.astype(np.float32)
+
+    def tip_point(self, ee_pos, normal):
+        """The plan's c (the tip's surface point facing the object) from the tip's centre."""
+        return ee_pos + self.tip_radius * normal
+
+    def gap(self, y, c, normal):
+        """Signed distance between the tip and the object's face, d = −n·(c − y) − b (batched on the last axis)."""
+        return -((c - y) * normal).sum(-1) - self.half_size
