@@ -33,6 +33,6 @@ def steps_for(plans, sc: Scene, hold=1.0) -> int:
 
 def reference(plan, sc: Scene, steps) -> controller.Reference:
     n = plan.normal
-    return controller.playback(plan.time, plan.traj["c"], plan.traj["cd"], plan.traj["cdd"],
+    return controller.playback(plan.time, plan.traj["c"], plan.traj["cd"],
                                plan.traj["f"] @ n, plan.traj["fd"] @ n, plan.stiffness, n, plan.mass,
                                sc.timestep, steps, ee_mass=sc.ee_mass)

@@ -42,31 +42,34 @@ def control(xp, ref_t: Reference, c, cd, latched, ee_mass):
 
 
 def hermite(t, knots, p, v):
-    """Cubic Hermite interpolation of values p with derivatives v at knots, and its derivative, at times t."""
+    """Cubic Hermite interpolation of values p with derivatives v at knots, and its first two derivatives, at times t."""
     i = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(knots) - 2)
     h = (knots[i + 1] - knots[i])[:, None]
     s = np.clip((t - knots[i])[:, None] / h, 0.0, 1.0)
     p0, p1, v0, v1 = p[i], p[i + 1], v[i] * h, v[i + 1] * h
     val = (2 * s**3 - 3 * s**2 + 1) * p0 + (s**3 - 2 * s**2 + s) * v0 + (-2 * s**3 + 3 * s**2) * p1 + (s**3 - s**2) * v1
     der = ((6 * s**2 - 6 * s) * p0 + (3 * s**2 - 4 * s + 1) * v0 + (-6 * s**2 + 6 * s) * p1 + (3 * s**2 - 2 * s) * v1) / h
-    return val, der
+    acc = ((12 * s - 6) * p0 + (6 * s - 4) * v0 + (6 - 12 * s) * p1 + (6 * s - 2) * v1) / h**2
+    return val, der, acc
 
 
-def playback(knot_time, c, cd, cdd, fn, fdn, stiffness, normal, mass, timestep, steps,
+def playback(knot_time, c, cd, fn, fdn, stiffness, normal, mass, timestep, steps,
              k_free=5000.0, ee_mass=2.0) -> Reference:
     """The Reference of a plan given at its knots, one row per physics step, holding still after the plan.
 
+    Position, velocity and feed-forward acceleration come from one cubic Hermite curve through
+    the knots' (c, ċ), so that they are consistent (the knots' c̈ is not the curve's: the
+    stiff controller would fight the difference); the force likewise from (n·f, n·ḟ).
     stiffness: K at each knot, NaN at free knots (they take the next contact stage's K); all NaN
     (a plan without a force model) keeps the free-motion gains throughout.
     k_free: the free-motion stiffness, critically damped for the end-effector's mass.
     """
     knot_time = np.asarray(knot_time, np.float64)
-    t = (np.arange(steps) + 1) * timestep          # a row drives the step that ends at t
+    t = np.arange(steps) * timestep                # row k drives the step from t_k = k·timestep
     end = t > knot_time[-1]
     tc = np.minimum(t, knot_time[-1])
-    cr, cdr = hermite(tc, knot_time, np.asarray(c), np.asarray(cd))
-    fr, _ = hermite(tc, knot_time, np.asarray(fn)[:, None], np.asarray(fdn)[:, None])
-    cddr = np.stack([np.interp(tc, knot_time, a) for a in np.asarray(cdd).T], axis=1)
+    cr, cdr, cddr = hermite(tc, knot_time, np.asarray(c), np.asarray(cd))
+    fr, _, _ = hermite(tc, knot_time, np.asarray(fn)[:, None], np.asarray(fdn)[:, None])
     cdr[end], cddr[end], fr[end] = 0.0, 0.0, 0.0
     b_free = 2 * np.sqrt(ee_mass * k_free)
     k_knot = np.asarray(stiffness, np.float64)

@@ -1,0 +1,132 @@
+"""What `jaxto reproduce` writes: summary.json, CSV data (the paper's column names), PNG figures, REPORT.md."""
+from __future__ import annotations
+
+import csv
+import json
+import os
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+DPI = 80
+
+
+def write_csv(path, columns: dict):
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(columns)
+        w.writerows(zip(*(np.round(np.asarray(v, np.float64), 6).tolist() for v in columns.values())))
+
+
+def compliance_figure(out, summary, curves):
+    t, f = curves["time"], curves["force"]
+    hit = t[np.argmax(f[0] > 0.1)]
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    for k, fk, peak in zip(summary["stiffness"], f, summary["peak_force"]):
+        ax.plot((t - hit) * 1e3, fk, label=f"K = {k:g} N/m (peak {peak:.0f} N)")
+        write_csv(os.path.join(out, f"compliance_k{k:g}.csv"), {"time": t, "force": fk})
+    ax.set_xlim(-5, 20)
+    ax.set(xlabel="time from impact [ms]", ylabel="contact force [N]", title="compliance-only, 20 kg at 0.65 m/s")
+    ax.grid(alpha=0.3), ax.legend()
+    _save(fig, out, "compliance.png")
+
+
+def impact_figure(out, summary, curves):
+    t = curves["time"]
+    fig, ax = plt.subplots(3, 1, figsize=(6.5, 7.5))
+    for name, color in (("agnostic", "C3"), ("aware", "C0")):
+        c = curves[name]
+        ax[0].plot(t, c["pos_error"] * 100, color=color, label=f"impact-{name}")
+        write_csv(os.path.join(out, f"{name}.csv"), {"time": t, "force_plan": c["force_plan"],
+                                                    "force_measured": c["force_measured"], "pos_error": c["pos_error"]})
+    ax[0].set(ylabel="end-effector–object\ndistance [cm]", ylim=(-1, 40))
+    for a, name in zip(ax[1:], ("agnostic", "aware")):
+        c, s = curves[name], summary[name]
+        a.plot(t, c["force_plan"], "k--", label=f"planned (peak {s['planned_peak_force']:.1f} N)")
+        a.plot(t, c["force_measured"], color="C3" if name == "agnostic" else "C0",
+               label=f"measured (peak {s['measured_peak_force']:.1f} N)")
+        a.set(ylabel=f"impact-{name}\nforce [N]")
+    ax[-1].set_xlabel("time [s]")
+    for a in ax:
+        a.grid(alpha=0.3), a.legend(fontsize=8)
+    _save(fig, out, "aware_vs_agnostic.png")
+
+
+def halt_push_figure(out, summary, curves):
+    plans, nw = curves["plans"], curves["nw"]
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.6), sharey=True)
+    groups = ((ax[0], plans[:nw], summary["halt_push"], "workspace", "y_hi = {:g} m", "halt_push_ws{:g}.csv"),
+              (ax[1], plans[nw:], summary["halt_push_goal"], "desired_position", "y* = {:g} m", "halt_push_goal{:g}.csv"))
+    for a, ps, s, key, label, fname in groups:
+        for p, v, am, ap in zip(ps, s[key], s["alpha_deformation"], s["alpha_restitution"]):
+            t0 = p.contact_start
+            a.plot(p.time - t0, p.normal_force, marker=".", ms=3, label=f"{label.format(v)}: α−1 = {am:.2f}, α+1 = {ap:.1f}")
+            write_csv(os.path.join(out, fname.format(v)), {"time": p.time, "force": p.normal_force})
+        a.set(xlabel="time from first contact [s]")
+        a.grid(alpha=0.3), a.legend(fontsize=7)
+    ax[0].set(ylabel="planned force n·f [N]", title="halt_push, y* = 0.25 m")
+    ax[1].set(title="halt_push, workspace up to 1.0 m")
+    _save(fig, out, "halt_push.png")
+
+
+def _save(fig, out, name):
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, name), dpi=DPI)
+    plt.close(fig)
+
+
+def report_md(out, s):
+    c, aw, ag, hp, hg, xc = s["compliance"], s["aware"], s["agnostic"], s["halt_push"], s["halt_push_goal"], s["cross_check"]
+    peaks = ", ".join(f"{p:.0f} N (K = {k:g})" for k, p in zip(c["stiffness"], c["peak_force"]))
+    ws = ", ".join(f"{a:.2f} ({w:g} m)" for w, a in zip(hp["workspace"], hp["alpha_deformation"]))
+    gs = ", ".join(f"{a:.2f} (y* = {g:g} m)" for g, a in zip(hg["desired_position"], hg["alpha_deformation"]))
+    lost = lambda r: "lost contact" if r["contact_lost"] else "kept contact"  # noqa: E731
+    halted = lambda r: "halted the object inside the workspace" if r["halted"] else "did not halt the object"  # noqa: E731
+    text = f"""# jaxto reproduce
+
+MuJoCo MJX (float32, timestep {s['scene']['timestep'] * 1e3:g} ms, solref {s['scene']['solref'][0]:g} s, end-effector
+{s['scene']['ee_mass']:g} kg with a {s['scene']['tip_radius'] * 100:g} cm-radius tip), plans from jaxto. Data: `summary.json`, `*.csv`.
+
+## (a) Compliance-only
+
+![compliance](compliance.png)
+
+The paper found ≈ 680 N (Bullet) whatever the compliance; we measured {peaks}: the impact
+force is set by the rigid contact, not by the controller's stiffness.
+
+## (b) Impact-agnostic against impact-aware (`halt`)
+
+![aware vs agnostic](aware_vs_agnostic.png)
+
+The paper found the agnostic plan's short impulsive force (≈ 0.15 s) tracked badly and drove
+the object away, while the aware plan's ≈ 0.9 s force profile made stable contact. We measured:
+impact-agnostic {ag['measured_peak_force']:.1f} N against {ag['planned_peak_force']:.1f} N planned, {lost(ag)} and
+{halted(ag)}; impact-aware {aw['measured_peak_force']:.2f} N against {aw['planned_peak_force']:.2f} N planned,
+{lost(aw)} and {halted(aw)} (force in contact for {aw['contact_duration']:.2f} s).
+MuJoCo's C engine replaying the aware plan agrees with MJX to {xc['max_position_difference'] * 1e3:.3f} mm in position
+and {xc['peak_force_relative_difference'] * 100:.2f} % in peak force ({xc['peak_force_c']:.2f} N against {xc['peak_force_mjx']:.2f} N).
+
+## (c) `halt_push`: stiffness per stage
+
+![halt_push](halt_push.png)
+
+The paper found α−1 falling (7.72 → 2.23) as the workspace grows and with a nearer goal, with
+α+1 at its upper bound 20. We planned α−1 = {ws} at y* = 0.25 m, and {gs} with the workspace
+up to 1.0 m; α+1 = {', '.join(f'{a:.1f}' for a in hp['alpha_restitution'] + hg['alpha_restitution'])}.
+Played in MJX the planned peaks {', '.join(f'{p:.1f}' for p in hp['peak_force'])} N measured
+{', '.join(f'{p:.1f}' for p in hp['measured_peak_force'])} N.
+"""
+    open(os.path.join(out, "REPORT.md"), "w").write(text)
+
+
+def write_all(out, summary, curves):
+    os.makedirs(out, exist_ok=True)
+    compliance_figure(out, summary["compliance"], curves["compliance"])
+    impact_figure(out, summary, curves["impact"])
+    halt_push_figure(out, summary, curves["halt_push"])
+    with open(os.path.join(out, "summary.json"), "w") as fh:
+        json.dump(summary, fh, indent=1)
+    report_md(out, summary)
