@@ -113,11 +113,13 @@ and {xc['peak_force_relative_difference'] * 100:.2f} % in peak force ({xc['peak_
 
 ![halt_push](halt_push.png)
 
-The paper found α−1 falling (7.72 → 2.23) as the workspace grows and with a nearer goal, with
-α+1 at its upper bound 20. We planned α−1 = {ws} at y* = 0.25 m, and {gs} with the workspace
-up to 1.0 m; α+1 = {', '.join(f'{a:.1f}' for a in hp['alpha_restitution'] + hg['alpha_restitution'])}.
-Played in MJX the planned peaks {', '.join(f'{p:.1f}' for p in hp['peak_force'])} N measured
-{', '.join(f'{p:.1f}' for p in hp['measured_peak_force'])} N.
+The paper found α−1 falling from 7.72 to 2.23 as the workspace grows (and from 2.23 to 1.75 as
+the goal moved from 0.8 to 0.4 m), with α+1 at its upper bound 20. We planned α−1 = {ws} at
+y* = 0.25 m, and {gs} with the workspace up to 1.0 m; α+1 = {', '.join(f'{a:.1f}' for a in hp['alpha_restitution'] + hg['alpha_restitution'])}.
+Played in MJX, the planned peaks {', '.join(f'{p:.1f}' for p in hp['peak_force'] + hg['peak_force'])} N measured
+{', '.join(f'{p:.1f}' for p in hp['measured_peak_force'] + hg['measured_peak_force'])} N, and the object was at
+{', '.join(f'{p:.3f}' for p in hp['object_position_at_plan_end'] + hg['object_position_at_plan_end'])} m when the plans ended
+(goals {', '.join(f'{g:g}' for g in [0.25] * len(hp['workspace']) + hg['desired_position'])} m).
 """
     open(os.path.join(out, "REPORT.md"), "w").write(text)
 

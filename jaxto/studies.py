@@ -55,10 +55,15 @@ def agnostic_task():
     return scenario.parse(raw)
 
 
-def aware_vs_agnostic(sim: Sim, aware, params, hold=1.0):
-    """Play both `halt` plans in MJX; cross-check the aware one in MuJoCo's C engine."""
-    structure, ag_params = agnostic_task()
-    agnostic = Planner(structure, ag_params).solve(ag_params)
+def aware_vs_agnostic(sim: Sim, aware, params, hold=1.0, agnostic=None):
+    """Play both `halt` plans in MJX; cross-check the aware one in MuJoCo's C engine.
+
+    agnostic: (plan, params) of the impact-agnostic `halt`, planned here when not given.
+    """
+    if agnostic is None:
+        structure, ag_params = agnostic_task()
+        agnostic = Planner(structure, ag_params).solve(ag_params), ag_params
+    agnostic, ag_params = agnostic
     sc = sim.scene
     steps = simulate.steps_for([aware, agnostic], sc, hold)
     refs = [simulate.reference(p, sc, steps) for p in (aware, agnostic)]

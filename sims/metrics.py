@@ -1,8 +1,9 @@
 """Per-rollout metrics of DESIGN.md, vectorised over any leading batch axes of a Trace.
 
 peak force, impulse, contact duration, contact lost (after first contact, a gap over 1 mm for
-over 20 ms), halted (object slower than 2 cm/s at the end, the end-effector inside the
-workspace throughout, 1 cm tolerance), force tracking error against the plan, and diverged
+over 20 ms), halted (at the end the object is slower than 2 cm/s and against the tip, gap under
+1 mm — an object drifting off slowly after losing contact is not halted — with the end-effector
+inside the workspace throughout, 1 cm tolerance), force tracking error against the plan, and diverged
 (NaN, or the tip sunk over 5 mm into the box: the bodies passed through each other). A
 diverged rollout is never a success.
 """
@@ -42,7 +43,7 @@ def evaluate(trace: Trace, timestep, normal, half_size, workspace_lo, workspace_
     lost = longest_run(touched & (d > LOST_GAP)) * timestep > LOST_TIME
     lo, hi = np.asarray(workspace_lo) - WORKSPACE_TOL, np.asarray(workspace_hi) + WORKSPACE_TOL
     inside = np.all((trace.c >= lo) & (trace.c <= hi), axis=(-1, -2))
-    halted = (np.linalg.norm(trace.yd[..., -1, :], axis=-1) < HALT_SPEED) & inside & ~diverged
+    halted = (np.linalg.norm(trace.yd[..., -1, :], axis=-1) < HALT_SPEED) & (d[..., -1] <= LOST_GAP) & inside & ~diverged
     out = {"peak_force": f.max(-1), "impulse": f.sum(-1) * timestep,
            "contact_duration": touching.sum(-1) * timestep, "contact_lost": lost,
            "halted": halted, "diverged": diverged, "success": halted & ~lost & ~diverged}

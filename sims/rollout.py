@@ -45,22 +45,17 @@ def make_rollout(scene: Scene):
     def one(ref: Reference, qpos0, qvel0):
         d0 = _f32(mjx.make_data(mx)).replace(qpos=qpos0, qvel=qvel0)
 
-        def step(carry, ref_t):
+        def step(carry, row):
             d, latched = carry
-            c = d.qpos[nu:] + r * ref_t.normal
-            u = control(jnp, ref_t, c, d.qvel[nu:], latched, me)
+            ref_t = ref._replace(c=row[0], cd=row[1], cdd=row[2], fn=row[3], stiffness=row[4], damping=row[5])
+            u = control(jnp, ref_t, d.qpos[nu:] + r * ref.normal, d.qvel[nu:], latched, me)
             d = mjx.step(mx, d.replace(ctrl=u.astype(jnp.float32)))
-            fn = contact_normal_force(d, ref_t.normal)
-            row = (d.qpos[:nu], d.qvel[:nu], d.qpos[nu:] + r * ref_t.normal, d.qvel[nu:], fn)
-            return (d, latched | (fn > CONTACT_FORCE)), row
+            fn = contact_normal_force(d, ref.normal)
+            out = (d.qpos[:nu], d.qvel[:nu], d.qpos[nu:] + r * ref.normal, d.qvel[nu:], fn)
+            return (d, latched | (fn > CONTACT_FORCE)), out
 
         rows_in = (ref.c, ref.cd, ref.cdd, ref.fn, ref.stiffness, ref.damping)
-
-        def step_row(carry, row):
-            c, cd, cdd, fn, k, b = row
-            return step(carry, ref._replace(c=c, cd=cd, cdd=cdd, fn=fn, stiffness=k, damping=b))
-
-        _, rows = jax.lax.scan(step_row, (d0, jnp.array(False)), rows_in)
+        _, rows = jax.lax.scan(step, (d0, jnp.array(False)), rows_in)
         return Trace(*rows)
 
     batched = jax.jit(jax.vmap(one))
@@ -71,11 +66,4 @@ def make_rollout(scene: Scene):
                            jnp.asarray(qpos0, jnp.float32), jnp.asarray(qvel0, jnp.float32))
 
     return rollout
-
-
-def run(scene: Scene, refs: Reference, qpos0, qvel0, rollout=None) -> Trace:
-    """Roll out a batch (leading axis) and return the traces as numpy float32."""
-    rollout = rollout or make_rollout(scene)
-    out = rollout(refs, qpos0, qvel0)
-    return Trace(*(np.asarray(a) for a in out))
 

@@ -65,10 +65,3 @@ class Scene:
         qvel = np.concatenate([yd0, np.zeros(self.dim)])
         return qpos.astype(np.float32), qvel.astype(np.float32)
 
-    def tip_point(self, ee_pos, normal):
-        """The plan's c (the tip's surface point facing the object) from the tip's centre."""
-        return ee_pos + self.tip_radius * normal
-
-    def gap(self, y, c, normal):
-        """Signed distance between the tip and the object's face, d = −n·(c − y) − b (batched on the last axis)."""
-        return -((c - y) * normal).sum(-1) - self.half_size

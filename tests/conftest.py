@@ -9,3 +9,12 @@ def halt():
     from jaxto.planner import Planner
     planner, params = Planner.from_scenario("halt")
     return planner, params, planner.solve(params)
+
+
+@pytest.fixture(scope="session")
+def agnostic_plan():
+    """The impact-agnostic `halt`: (plan, params)."""
+    from jaxto import studies
+    from jaxto.planner import Planner
+    structure, params = studies.agnostic_task()
+    return Planner(structure, params).solve(params), params
