@@ -56,18 +56,20 @@ def impact_figure(out, summary, curves):
 
 
 def halt_push_figure(out, summary, curves):
-    plans, nw = curves["plans"], curves["nw"]
+    plans, nw, t_sim = curves["plans"], curves["nw"], curves["time"]
     fig, ax = plt.subplots(1, 2, figsize=(10, 3.6), sharey=True)
-    groups = ((ax[0], plans[:nw], summary["halt_push"], "workspace", "y_hi = {:g} m", "halt_push_ws{:g}.csv"),
-              (ax[1], plans[nw:], summary["halt_push_goal"], "desired_position", "y* = {:g} m", "halt_push_goal{:g}.csv"))
-    for a, ps, s, key, label, fname in groups:
-        for p, v, am, ap in zip(ps, s[key], s["alpha_deformation"], s["alpha_restitution"]):
+    groups = ((ax[0], plans[:nw], curves["measured"][:nw], summary["halt_push"], "workspace", "y_hi = {:g} m", "halt_push_ws{:g}.csv"),
+              (ax[1], plans[nw:], curves["measured"][nw:], summary["halt_push_goal"], "desired_position", "y* = {:g} m", "halt_push_goal{:g}.csv"))
+    for a, ps, measured, s, key, label, fname in groups:
+        for p, f, v, am, ap in zip(ps, measured, s[key], s["alpha_deformation"], s["alpha_restitution"]):
             t0 = p.contact_start
-            a.plot(p.time - t0, p.normal_force, marker=".", ms=3, label=f"{label.format(v)}: α−1 = {am:.2f}, α+1 = {ap:.1f}")
+            line, = a.plot(p.time - t0, p.normal_force, marker=".", ms=3,
+                           label=f"{label.format(v)}: α−1 = {am:.2f}, α+1 = {ap:.1f}")
+            a.plot(t_sim - t0, f, color=line.get_color(), lw=0.8, alpha=0.6)
             write_csv(os.path.join(out, fname.format(v)), {"time": p.time, "force": p.normal_force})
         a.set(xlabel="time from first contact [s]")
         a.grid(alpha=0.3), a.legend(fontsize=7)
-    ax[0].set(ylabel="planned force n·f [N]", title="halt_push, y* = 0.25 m")
+    ax[0].set(ylabel="force n·f [N] (dots: planned, line: MJX)", title="halt_push, y* = 0.25 m")
     ax[1].set(title="halt_push, workspace up to 1.0 m")
     _save(fig, out, "halt_push.png")
 

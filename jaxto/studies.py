@@ -103,14 +103,16 @@ def halt_push(sim: Sim, workspaces=(1.0, 0.9, 0.8, 0.7), goals=(0.25, 0.35, 0.45
     for hi in sorted(workspaces, reverse=True):
         p = scenario.set_path(scenario.set_path(params, "goal.position.1", goal_at), "robot.workspace_hi.1", hi)
         plan = planner.solve(p, x0=x)
-        ws_plans.append(plan), ws_params.append(p)
+        ws_plans.append(plan)
+        ws_params.append(p)
         x = plan.x
     ws_plans, ws_params = ws_plans[::-1], ws_params[::-1]      # narrowest first
     goal_plans, goal_params, x = [], [], None
     for g in sorted(goals):
         p = scenario.set_path(scenario.set_path(params, "goal.position.1", g), "robot.workspace_hi.1", workspace_at)
         plan = planner.solve(p, x0=x)
-        goal_plans.append(plan), goal_params.append(p)
+        goal_plans.append(plan)
+        goal_params.append(p)
         x = plan.x
     plans, plist = ws_plans + goal_plans, ws_params + goal_params
     sc = sim.scene

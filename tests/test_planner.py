@@ -54,12 +54,8 @@ def test_halt_push_workspace_sweep():
     assert np.all(np.diff(durations) < 0)
 
 
-def test_agnostic_contact_is_short_and_hard(halt):
-    raw = scenario.read("halt")
-    raw["method"] = "agnostic"
-    del raw["cost"]["duration"]          # the agnostic variant's own default, w_T = 1
-    structure, params = scenario.parse(raw)
-    plan = Planner(structure, params).solve(params)
+def test_agnostic_contact_is_short_and_hard(halt, agnostic_plan):
+    plan, _ = agnostic_plan
     assert plan.status == "converged"
     assert plan.contact_duration < 0.3
     assert plan.peak_force > 5 * halt[2].peak_force
