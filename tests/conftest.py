@@ -15,3 +15,12 @@ def halt():
 def halt_push():
     from jaxto.planner import Planner
     return Planner.from_scenario("halt_push")
+
+
+@pytest.fixture(scope="session")
+def agnostic_plan():
+    """The impact-agnostic `halt`: (plan, params)."""
+    from jaxto import studies
+    from jaxto.planner import Planner
+    structure, params = studies.agnostic_task()
+    return Planner(structure, params).solve(params), params
