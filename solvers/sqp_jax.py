@@ -29,7 +29,7 @@ from .result import STATUSES
 CONVERGED, NLP_INFEASIBLE, MAX_ITERATIONS, FAILED = (STATUSES.index(s) for s in STATUSES)
 DEFAULTS = dict(max_iterations=200, feasibility_tol=1e-8, stationarity_tol=1e-6, complementarity_tol=1e-6,
                 armijo=1e-4, max_backtracks=12, nu_max=1e8, stall_iterations=6,
-                qp_eps=1e-5, qp_max_iter=1000, qp_scaling=0)
+                qp_eps=1e-5, qp_max_iter=1000, qp_scaling=10)
 
 
 class State(NamedTuple):

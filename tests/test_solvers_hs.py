@@ -35,6 +35,21 @@ def test_hs_problem(solve, p):
     assert abs(f_at_x - f) <= 1e-9 * max(1.0, abs(f)), (f_at_x, f)
 
 
+JAX_SUBSET = [p for p in PROBLEMS if p.name in ("hs7", "hs21", "hs43", "hs71", "hs100")]
+
+
+@pytest.mark.parametrize("p", JAX_SUBSET + INFEASIBLE_PROBLEMS[:1], ids=_ids(JAX_SUBSET + INFEASIBLE_PROBLEMS[:1]))
+def test_jax_backend(solve, p):
+    """The whole SQP jitted, QPs by OSQP's ADMM in JAX: the same statuses and optima."""
+    res = solve(p.objective, p.x0, eq=p.eq, ineq=p.ineq, lower=p.lower, upper=p.upper, options={"qp": "jax"})
+    if p in INFEASIBLE_PROBLEMS:
+        assert res.status == "infeasible", res.status
+        return
+    assert res.status == "converged", (res.status, res.objective, res.iterations)
+    assert abs(res.objective - p.f_star) <= 1e-6 * max(1.0, abs(p.f_star))
+    assert res.constraint_violation <= 1e-8
+
+
 @pytest.mark.parametrize("p", INFEASIBLE_PROBLEMS, ids=_ids(INFEASIBLE_PROBLEMS))
 def test_infeasible(solve, p):
     res = solve(p.objective, p.x0, eq=p.eq, ineq=p.ineq, lower=p.lower, upper=p.upper)
