@@ -38,7 +38,7 @@ def test_hs_problem(solve, p):
 JAX_SUBSET = [p for p in PROBLEMS if p.name in ("hs7", "hs21", "hs43", "hs71", "hs100")]
 
 
-@pytest.mark.parametrize("p", JAX_SUBSET + INFEASIBLE_PROBLEMS[:1], ids=_ids(JAX_SUBSET + INFEASIBLE_PROBLEMS[:1]))
+@pytest.mark.parametrize("p", JAX_SUBSET + list(INFEASIBLE_PROBLEMS[:1]), ids=_ids(JAX_SUBSET + list(INFEASIBLE_PROBLEMS[:1])))
 def test_jax_backend(solve, p):
     """The whole SQP jitted, QPs by OSQP's ADMM in JAX: the same statuses and optima."""
     res = solve(p.objective, p.x0, eq=p.eq, ineq=p.ineq, lower=p.lower, upper=p.upper, options={"qp": "jax"})
