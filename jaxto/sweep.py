@@ -1,0 +1,95 @@
+"""Batch studies: one jitted, vmapped planner call over values of one task parameter."""
+from __future__ import annotations
+
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import scenario
+from .jit_planner import JitPlanner
+
+
+def parse_values(spec: str) -> np.ndarray:
+    """``START:STOP:COUNT`` → COUNT evenly spaced values (both ends included)."""
+    parts = spec.split(":")
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
+    except ValueError:
+        raise scenario.ScenarioError(f"--values {spec}: expected START:STOP:COUNT, e.g. 0.45:0.85:32") from None
+    if count < 1 or not (np.isfinite(start) and np.isfinite(stop)):
+        raise scenario.ScenarioError(f"--values {spec}: COUNT must be at least 1 and START, STOP finite")
+    return np.linspace(start, stop, count)
+
+
+class Sweep:
+    """The planner of a structure mapped over one dotted parameter key, compiled once (AOT)."""
+
+    def __init__(self, planner: JitPlanner, params, key: str):
+        scenario.get_path(params, key)                      # names the key, or suggests one
+        self.planner, self.params, self.key = planner, params, key
+        self._fn = jax.jit(jax.vmap(lambda v: planner.solve(scenario.set_path(params, key, v))))
+        self._compiled = {}
+
+    def check(self, values):
+        for v in values:                                    # every task range-checked before tracing
+            scenario.check_params(scenario.set_path(self.params, self.key, float(v)), self.planner.structure)
+
+    def compile(self, n: int) -> float:
+        """Compile for a batch of n (seconds; the persistent cache makes a second process fast)."""
+        if n not in self._compiled:
+            t0 = time.perf_counter()
+            self._compiled[n] = self._fn.lower(jnp.zeros(n)).compile()
+            return time.perf_counter() - t0
+        return 0.0
+
+    def __call__(self, values):
+        """(Solution batch, seconds of the warm batch)."""
+        values = jnp.asarray(values, dtype=jnp.float64)
+        self.compile(values.shape[0])
+        t0 = time.perf_counter()
+        sol = jax.block_until_ready(self._compiled[values.shape[0]](values))
+        return sol, time.perf_counter() - t0
+
+
+def summary(structure, values, sol, seconds, compile_seconds) -> dict:
+    """The JSON object of `jaxto sweep`."""
+    alpha = np.asarray(sol.alpha)
+    return {"values": [float(v) for v in values], "status": sol.status_names,
+            "objective": np.asarray(sol.objective).tolist(),
+            "alpha": {str(st): alpha[:, i].tolist() for i, st in enumerate(structure.stages)},
+            "contact_duration": np.asarray(sol.contact_duration).tolist(),
+            "peak_force": np.asarray(sol.peak_force).tolist(),
+            "iterations": np.asarray(sol.iterations).tolist(),
+            "seconds": seconds, "compile_seconds": compile_seconds,
+            "devices": [str(d) for d in jax.devices()]}
+
+
+def plot(result: dict, key: str, path: str):
+    """α per stage, contact duration and peak force against the swept value."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    v = np.asarray(result["values"])
+    ok = np.asarray([s == "converged" for s in result["status"]])
+    fig, ax = plt.subplots(1, 3, figsize=(12, 3.4))
+    for st, a in result["alpha"].items():
+        ax[0].plot(v[ok], np.asarray(a)[ok], "o-", ms=3, label=f"stage {int(st):+d}")
+    ax[0].set_ylabel("α (1/s)")
+    ax[0].legend()
+    ax[1].plot(v[ok], np.asarray(result["contact_duration"])[ok], "o-", ms=3)
+    ax[1].set_ylabel("contact duration (s)")
+    ax[2].plot(v[ok], np.asarray(result["peak_force"])[ok], "o-", ms=3)
+    ax[2].set_ylabel("peak force (N)")
+    for a in ax:
+        a.set_xlabel(key)
+        a.grid(alpha=0.3)
+    if not ok.all():
+        fig.suptitle(f"{(~ok).sum()} of {len(ok)} tasks did not converge (not drawn)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
