@@ -32,7 +32,9 @@ def steps_for(plans, sc: Scene, hold=1.0) -> int:
 
 
 def reference(plan, sc: Scene, steps) -> controller.Reference:
+    """The plan's Reference, with its contact time and planned object speed (for the playbacks)."""
     n = plan.normal
-    return controller.playback(plan.time, plan.traj["c"], plan.traj["cd"],
-                               plan.traj["f"] @ n, plan.traj["fd"] @ n, plan.stiffness, n, plan.mass,
-                               sc.timestep, steps, ee_mass=sc.ee_mass)
+    ref = controller.playback(plan.time, plan.traj["c"], plan.traj["cd"],
+                              plan.traj["f"] @ n, plan.traj["fd"] @ n, plan.stiffness, n, plan.mass,
+                              sc.timestep, steps, ee_mass=sc.ee_mass)
+    return ref._replace(contact_time=np.float32(plan.contact_start), speed=np.float32(-plan.traj["yd"][0] @ n))

@@ -4,7 +4,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from .controller import CONTACT_FORCE, Reference, control
+from . import controller
+from .controller import Reference, control
 from .rollout import Trace
 from .scene import Scene
 
@@ -16,23 +17,25 @@ def contact_normal_force(d, normal):
     return float(d.efc_force[d.contact.efc_address[0]] * (d.contact.frame[0, :3] @ normal))
 
 
-def run_one(scene: Scene, ref: Reference, qpos0, qvel0) -> Trace:
-    """One rollout of a Reference (no batch axis) in float64."""
+def run_one(scene: Scene, ref: Reference, qpos0, qvel0, playback="time") -> Trace:
+    """One rollout of a Reference (no batch axis) in float64, played as `playback` (controller.PLAYBACKS)."""
     m = scene.model()
     d = mujoco.MjData(m)
     d.qpos[:], d.qvel[:] = qpos0, qvel0
-    nu, r = scene.dim, scene.tip_radius
+    nu, r, dt = scene.dim, scene.tip_radius, scene.timestep
     n = ref.normal.astype(np.float64)
+    ref = ref._replace(normal=n)
     steps = len(ref.fn)
     y, yd, c, cd = (np.zeros((steps, nu)) for _ in range(4))
     force = np.zeros(steps)
-    latched = False
+    clock = controller.start_clock(np, nu)
+    y_start = np.array(d.qpos[:nu])
     for k in range(steps):
-        row = ref._replace(c=ref.c[k], cd=ref.cd[k], cdd=ref.cdd[k], fn=ref.fn[k],
-                           stiffness=ref.stiffness[k], damping=ref.damping[k], normal=n)
-        d.ctrl[:] = control(np, row, d.qpos[nu:] + r * n, d.qvel[nu:], latched, scene.ee_mass)
+        clock = controller.sense(np, playback, ref, clock, k, dt, -n @ (d.qpos[:nu] - y_start))
+        row = controller.row_at(np, ref, clock, k * dt, dt)
+        d.ctrl[:] = control(np, row, d.qpos[nu:] + r * n, d.qvel[nu:], clock.latched, scene.ee_mass)
         mujoco.mj_step(m, d)
         force[k] = contact_normal_force(d, n)
-        latched = latched or force[k] > CONTACT_FORCE
         y[k], yd[k], c[k], cd[k] = d.qpos[:nu], d.qvel[:nu], d.qpos[nu:] + r * n, d.qvel[nu:]
+        clock = controller.latch(np, playback, ref, clock, (k + 1) * dt, c[k], force[k], dt)
     return Trace(y, yd, c, cd, force)

@@ -7,6 +7,14 @@ K_l = M α_l², B_l = 2 sqrt(M K_l), and a reference pushed into the object by t
 deformation, c_ref = c_plan + (n·f_plan / K) n, so that the spring delivers the planned force.
 Once the plan is over the end-effector holds its last position, with no force offset.
 
+Which row of the reference drives a step is the playback's choice (PLAYBACKS): "time" plays
+row k at step k; "trigger" does so until contact is measured, then jumps to the plan's contact
+time with the reference shifted by the tip's offset from the planned contact point (the contact
+stage starts on the measured contact); "progress" indexes the plan by the object's measured
+progress along n (sampled every SENSING_PERIOD) until contact, then runs at the rate s measured
+then, with K s², B s and forces s²: the exact time-scaling of the plan to the true speed
+(positions unchanged, accelerations and forces ×s²).
+
 A reference is plain arrays (one row per physics step) so that rollouts can vmap over it;
 `control` takes the array module (numpy for the C engine, jax.numpy for MJX), so both engines
 run the same law.
@@ -18,6 +26,8 @@ from typing import NamedTuple
 import numpy as np
 
 CONTACT_FORCE = 0.1   # N: a measured normal force above this counts as contact (latches the stage gains)
+SENSING_PERIOD = 0.01  # s: the object's position is measured at 100 Hz (the paper's sensing rate)
+PLAYBACKS = ("time", "trigger", "progress")
 
 
 class Reference(NamedTuple):
@@ -30,6 +40,60 @@ class Reference(NamedTuple):
     k_free: np.ndarray     # () stiffness before contact is measured
     b_free: np.ndarray     # ()
     normal: np.ndarray     # (ν,) contact normal n
+    contact_time: np.ndarray = np.float32(0.0)  # () the plan's first contact time ("trigger")
+    speed: np.ndarray = np.float32(1.0)         # () the planned object speed along −n ("progress")
+
+
+class Clock(NamedTuple):
+    """The playback state: plan time τ = rate·t before contact, τ0 + rate·(t − t0) after."""
+    latched: np.ndarray   # () contact measured
+    rate: np.ndarray      # () plan seconds per second (s)
+    t0: np.ndarray        # () time of the latch
+    tau0: np.ndarray      # () plan time at the latch
+    offset: np.ndarray    # (ν,) reference shift from the latch ("trigger")
+
+
+def start_clock(xp, dim) -> Clock:
+    z = xp.zeros(())
+    return Clock(xp.zeros((), bool), xp.ones(()), z, z, xp.zeros(dim))
+
+
+def plan_time(clock: Clock, t):
+    return clock.tau0 * clock.latched + clock.rate * (t - clock.t0 * clock.latched)
+
+
+def row_at(xp, ref: Reference, clock: Clock, t, timestep) -> Reference:
+    """The reference row at the clock's plan time (linear between rows), scaled for its rate (rate 1: unscaled)."""
+    u = xp.clip(plan_time(clock, t) / timestep, 0.0, ref.fn.shape[0] - 1.0)
+    i = xp.minimum(xp.floor(u).astype(int), ref.fn.shape[0] - 2)
+    w = u - i
+    at = lambda a: a[i] * (1 - w) + a[i + 1] * w if a.ndim == 1 else a[i] * (1 - w) + a[i + 1] * w  # noqa: E731
+    s = clock.rate
+    return ref._replace(c=at(ref.c) + clock.offset, cd=at(ref.cd) * s, cdd=at(ref.cdd) * s**2, fn=at(ref.fn) * s**2,
+                        stiffness=at(ref.stiffness) * s**2, damping=at(ref.damping) * s)
+
+
+def sense(xp, playback, ref: Reference, clock: Clock, k, timestep, progress) -> Clock:
+    """Before contact, at each sample, "progress" sets the rate to the measured progress / planned progress."""
+    if playback != "progress":
+        return clock
+    every = int(round(SENSING_PERIOD / timestep))
+    t = k * timestep
+    sample = (k % every == 0) & (k > 0) & ~clock.latched
+    return clock._replace(rate=xp.where(sample, progress / (ref.speed * xp.maximum(t, timestep)), clock.rate))
+
+
+def latch(xp, playback, ref: Reference, clock: Clock, t, c, force, timestep) -> Clock:
+    """After a step ending at t: on the first measured contact fix the clock ("trigger": jump to the planned contact, shifted)."""
+    new = ~clock.latched & (force > CONTACT_FORCE)
+    if playback == "trigger":
+        tau0 = ref.contact_time
+        i = xp.clip(xp.round(tau0 / timestep).astype(int), 0, ref.fn.shape[0] - 1)
+        offset = xp.where(new, c - ref.c[i], clock.offset)
+    else:
+        tau0, offset = clock.rate * t, clock.offset
+    return clock._replace(latched=clock.latched | new, t0=xp.where(new, t, clock.t0),
+                          tau0=xp.where(new, tau0, clock.tau0), offset=offset)
 
 
 def control(xp, ref_t: Reference, c, cd, latched, ee_mass):

@@ -12,7 +12,8 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
-from .controller import CONTACT_FORCE, Reference, control
+from . import controller
+from .controller import Reference, control
 from .scene import Scene
 
 
@@ -36,26 +37,28 @@ def contact_normal_force(d, normal):
     return d._impl.efc_force[con.efc_address[0]] * (con.frame[0, 0] @ normal)
 
 
-def make_rollout(scene: Scene):
-    """A jitted function (Reference batch, qpos0 (B, nq), qvel0 (B, nv)) → Trace batch."""
+def make_rollout(scene: Scene, playback="time"):
+    """A jitted function (Reference batch, qpos0 (B, nq), qvel0 (B, nv)) → Trace batch, played as `playback`."""
     with jax.enable_x64(False):
         mx = _f32(mjx.put_model(scene.model()))
-    nu, r, me = scene.dim, scene.tip_radius, scene.ee_mass
+    nu, r, me, dt = scene.dim, scene.tip_radius, scene.ee_mass, scene.timestep
 
     def one(ref: Reference, qpos0, qvel0):
         d0 = _f32(mjx.make_data(mx)).replace(qpos=qpos0, qvel=qvel0)
 
-        def step(carry, row):
-            d, latched = carry
-            ref_t = ref._replace(c=row[0], cd=row[1], cdd=row[2], fn=row[3], stiffness=row[4], damping=row[5])
-            u = control(jnp, ref_t, d.qpos[nu:] + r * ref.normal, d.qvel[nu:], latched, me)
+        def step(carry, k):
+            d, clock = carry
+            clock = controller.sense(jnp, playback, ref, clock, k, dt, -ref.normal @ (d.qpos[:nu] - qpos0[:nu]))
+            row = controller.row_at(jnp, ref, clock, k * dt, dt)
+            u = control(jnp, row, d.qpos[nu:] + r * ref.normal, d.qvel[nu:], clock.latched, me)
             d = mjx.step(mx, d.replace(ctrl=u.astype(jnp.float32)))
             fn = contact_normal_force(d, ref.normal)
-            out = (d.qpos[:nu], d.qvel[:nu], d.qpos[nu:] + r * ref.normal, d.qvel[nu:], fn)
-            return (d, latched | (fn > CONTACT_FORCE)), out
+            c = d.qpos[nu:] + r * ref.normal
+            clock = controller.latch(jnp, playback, ref, clock, (k + 1) * dt, c, fn, dt)
+            return (d, _f32(clock)), (d.qpos[:nu], d.qvel[:nu], c, d.qvel[nu:], fn)
 
-        rows_in = (ref.c, ref.cd, ref.cdd, ref.fn, ref.stiffness, ref.damping)
-        _, rows = jax.lax.scan(step, (d0, jnp.array(False)), rows_in)
+        clock0 = _f32(controller.start_clock(jnp, nu))
+        _, rows = jax.lax.scan(step, (d0, clock0), jnp.arange(ref.fn.shape[0]))
         return Trace(*rows)
 
     batched = jax.jit(jax.vmap(one))
@@ -66,4 +69,3 @@ def make_rollout(scene: Scene):
                            jnp.asarray(qpos0, jnp.float32), jnp.asarray(qvel0, jnp.float32))
 
     return rollout
-
