@@ -123,17 +123,19 @@ class Study:
     """The plans of one scenario (nominal, agnostic, robust candidates), played over ε samples."""
 
     def __init__(self, source="halt", engine="c", playback="time", robust="none", candidates=5, hold=0.5,
-                 chunk=256, devices=None, bar=True, log=lambda msg: None):
+                 chunk=256, devices=None, bar=True, log=lambda msg: None, planned=None):
+        """planned: (planner, params, agnostic plan) already built for `source` (skips planning them)."""
         if playback not in controller.PLAYBACKS:
             raise scenario.ScenarioError(f"--playback: one of {controller.PLAYBACKS} (got {playback!r})")
         if robust not in ("none", "upper", "select"):
             raise scenario.ScenarioError(f"--robust: 'none', 'upper' or 'select' (got {robust!r})")
-        self.planner, self.params = Planner.from_scenario(source)
+        if planned is None:
+            ag_planner, ag_params = agnostic_planner(source)
+            planned = (*Planner.from_scenario(source), ag_planner.solve(ag_params))
+        self.planner, self.params, self.agnostic = planned
         self.playback, self.robust, self.candidates, self.hold, self.log = playback, robust, candidates, hold, log
         self._plans = {}
         nominal = self.plan(0.0)
-        ag_planner, ag_params = agnostic_planner(source)
-        self.agnostic = ag_planner.solve(ag_params)
         log(f"planned: aware {nominal.status}, agnostic {self.agnostic.status}")
         self.engine = Engine(simulate.scene(nominal, self.params), engine, chunk, devices, bar)
 

@@ -1,6 +1,8 @@
 """The same scene and controller in MuJoCo's C engine: one rollout, to cross-check MJX."""
 from __future__ import annotations
 
+import functools
+
 import mujoco
 import numpy as np
 
@@ -17,9 +19,14 @@ def contact_normal_force(d, normal):
     return float(d.efc_force[d.contact.efc_address[0]] * (d.contact.frame[0, :3] @ normal))
 
 
+@functools.lru_cache(maxsize=8)
+def _model(scene: Scene) -> mujoco.MjModel:
+    return scene.model()
+
+
 def run_one(scene: Scene, ref: Reference, qpos0, qvel0, playback="time") -> Trace:
     """One rollout of a Reference (no batch axis) in float64, played as `playback` (controller.PLAYBACKS)."""
-    m = scene.model()
+    m = _model(scene)
     d = mujoco.MjData(m)
     d.qpos[:], d.qvel[:] = qpos0, qvel0
     nu, r, dt = scene.dim, scene.tip_radius, scene.timestep

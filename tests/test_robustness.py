@@ -1,0 +1,114 @@
+"""Robustness to velocity-estimation error: ε sampling, the success definition, the playbacks, the JSON contract."""
+import numpy as np
+import pytest
+
+from jaxto import cli, robustness, simulate
+from sims import c_engine, controller, metrics
+
+
+@pytest.fixture(scope="module")
+def study(halt, agnostic_plan):
+    planner, params, _ = halt
+    return robustness.Study("halt", "c", "progress", "none", hold=0.1, bar=False,
+                            planned=(planner, params, agnostic_plan[0]))
+
+
+@pytest.fixture(scope="module")
+def small(study):
+    return study.run(3, 0.05)
+
+
+def play(study, scale, playback):
+    plan = study.plan(0.0)
+    sc = study.engine.scene
+    ref = simulate.reference(plan, sc, study.steps([plan], 0.1))
+    tr = c_engine.run_one(sc, ref, *simulate.initial_state(sc, study.params, scale), playback)
+    m = metrics.evaluate(tr, sc.timestep, plan.normal, sc.half_size, *simulate.workspace(study.params))
+    return robustness.outcome(m, robustness.FORCE_FACTOR * plan.peak_force), tr
+
+
+def test_epsilons_grid_and_seeded_samples():
+    e = robustness.epsilons(5, 0.1)
+    np.testing.assert_allclose(e, [-0.1, -0.05, 0.0, 0.05, 0.1])
+    r = robustness.epsilons(200, 0.2, seed=3)
+    assert np.all(np.abs(r) <= 0.2) and r.std() > 0.05
+    np.testing.assert_array_equal(r, robustness.epsilons(200, 0.2, seed=3))
+    assert not np.array_equal(r, robustness.epsilons(200, 0.2, seed=4))
+    for bad in ((0, 0.1), (3, -0.1), (3, 1.0)):
+        with pytest.raises(robustness.scenario.ScenarioError):
+            robustness.epsilons(*bad)
+
+
+def test_success_needs_halted_contact_kept_bounded_force_and_no_divergence():
+    base = {"success": np.array([True, True, True, False]), "diverged": np.array([False, False, True, False]),
+            "peak_force": np.array([10.0, 31.0, 10.0, 10.0]), "contact_lost": np.zeros(4, bool),
+            "halted": np.array([True, True, True, False])}
+    o = robustness.outcome(base, 30.0)
+    assert o["success"].tolist() == [True, False, False, False]
+    s = robustness.summarise(o)
+    assert s["success_rate"] == 0.25 and s["diverged_rate"] == 0.25 and s["halted_rate"] == 0.75
+
+
+def test_percentiles_are_ordered():
+    x = np.random.default_rng(0).lognormal(3, 1, 101)
+    p = robustness.percentiles(x)
+    assert p["p50"] <= p["p95"] <= p["max"] == x.max()
+
+
+def test_progress_playback_absorbs_a_5_percent_error_the_timed_one_does_not(study):
+    for scale in (0.95, 1.05):
+        timed, _ = play(study, scale, "time")
+        progress, tr = play(study, scale, "progress")
+        assert not timed["success"] and timed["peak_force"] > 3 * study.plan(0.0).peak_force
+        assert progress["success"], (scale, progress)
+        # the time-scaled plan: force × s², s = true / planned speed
+        np.testing.assert_allclose(progress["peak_force"], scale**2 * study.plan(0.0).peak_force, rtol=0.05)
+
+
+def test_time_playback_of_a_clock_reproduces_the_reference_rows(study):
+    plan = study.plan(0.0)
+    sc = study.engine.scene
+    ref = simulate.reference(plan, sc, 400)
+    clock = controller.start_clock(np, 3)
+    for k in (0, 17, 399):
+        row = controller.row_at(np, ref, clock, k * sc.timestep, sc.timestep)
+        np.testing.assert_allclose(row.c, ref.c[k], atol=1e-6)
+        np.testing.assert_allclose(row.fn, ref.fn[k], atol=1e-6)
+    fast = clock._replace(rate=np.asarray(1.1))
+    row = controller.row_at(np, ref, fast, 100 * sc.timestep, sc.timestep)
+    np.testing.assert_allclose(row.c, ref.c[110], atol=1e-6)
+    np.testing.assert_allclose(row.cd, 1.1 * ref.cd[110], rtol=1e-5, atol=1e-7)
+    hit = controller.latch(np, "trigger", ref, clock, 0.05, ref.c[100] + 0.01, 5.0, sc.timestep)
+    assert hit.latched and hit.t0 == 0.05 and np.isclose(hit.tau0, plan.contact_start)
+
+
+def test_json_contract_and_rates(small):
+    summary, rows = small
+    for key in ("samples", "spread", "rollouts_per_second"):
+        assert key in summary
+    assert summary["samples"] == 3 and summary["spread"] == 0.05 and summary["rollouts_per_second"] > 0
+    for m in robustness.METHODS:
+        s = summary[m]
+        for k in ("success_rate", "contact_lost_rate", "halted_rate"):
+            assert 0.0 <= s[k] <= 1.0
+        assert s["peak_force"]["p50"] <= s["peak_force"]["p95"] <= s["peak_force"]["max"]
+        assert len(rows[m]["success"]) == 3
+        assert not np.any(rows[m]["success"] & rows[m]["diverged"])
+    assert summary["aware"]["success_rate"] == 1.0           # progress playback, ±5 %
+    assert summary["compliance"]["success_rate"] == 0.0       # hundreds of newtons
+    assert summary["compliance"]["peak_force"]["p50"] > 10 * summary["aware"]["peak_force"]["max"]
+
+
+def test_report_writes_csv_and_figures(small, tmp_path):
+    from jaxto.robustness_report import write_all
+    summary, rows = small
+    write_all(tmp_path, [summary, summary], [rows, rows])
+    for name in ("rollouts.csv", "spreads.csv", "summary.json", "epsilon.png", "spread.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    assert len((tmp_path / "rollouts.csv").read_text().splitlines()) == 1 + 2 * 3 * 3
+
+
+@pytest.mark.parametrize("argv", [["--spread", "1.5"], ["--samples", "0"], ["--candidates", "1"]])
+def test_bad_arguments_exit_2_before_planning(argv, capsys):
+    assert cli.main(["robustness", "halt", *argv]) == 2
+    assert "error" in capsys.readouterr().err
