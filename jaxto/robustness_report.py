@@ -21,7 +21,9 @@ def write_all(out, summaries, rows):
     import matplotlib.pyplot as plt
 
     os.makedirs(out, exist_ok=True)
-    names = [m for m in (*METHODS, "nominal_aware") if m in summaries[0]]
+    names = [m for m in (*METHODS, "nominal_aware") if any(m in s for s in summaries)]
+    summaries = [{"nominal_aware": s["aware"], **s} for s in summaries]     # nominal chosen: the same plan
+    rows = [{"nominal_aware": r["aware"], **r} for r in rows]
     cols = {k: [] for k in ("spread", "method", "epsilon", "peak_force", "success", "contact_lost", "halted", "diverged")}
     for s, r in zip(summaries, rows):
         for m in names:
