@@ -1,0 +1,104 @@
+"""A vmapped batch of `halt` tasks over ẏ_0 against the same tasks solved one by one, in one run.
+
+    python scripts/bench_batch.py [--n 32] [--one-by-one K] [--lo 0.45] [--hi 0.85] [--ipopt] [--json]
+
+Times: the cold compile of the batch (AOT) and of one jitted solve; the warm batch; K warm
+jitted solves one by one (the jax back-end), K warm solves by the osqp back-end (Python loop),
+and, with --ipopt, K CasADi + IPOPT solves (expand=True; graph building not counted).  The
+one-by-one figures are extrapolated to n tasks.  Checks that every batch member converged and
+matches the one-by-one osqp solve of the same task (relative objective difference).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+sys.path.insert(0, str(Path(__file__).parent.parent))
+
+import jax  # noqa: E402
+
+jax.config.update("jax_enable_x64", True)
+
+from jaxto import scenario  # noqa: E402
+from jaxto.jit_planner import JitPlanner  # noqa: E402
+from jaxto.planner import Planner  # noqa: E402
+from jaxto.sweep import Sweep  # noqa: E402
+
+KEY = "initial.velocity.1"
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", default="halt")
+    ap.add_argument("--n", type=int, default=32)
+    ap.add_argument("--one-by-one", type=int, default=None, metavar="K")
+    ap.add_argument("--lo", type=float, default=0.45)
+    ap.add_argument("--hi", type=float, default=0.85)
+    ap.add_argument("--ipopt", action="store_true")
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args(argv)
+    k = min(a.n, a.one_by_one or a.n)
+    values = np.linspace(a.lo, a.hi, a.n)
+    pick = np.linspace(0, a.n - 1, k).round().astype(int)
+    structure, params = scenario.load(a.scenario)
+    out = {"device": str(jax.devices()[0]), "n": a.n, "one_by_one_sample": k}
+
+    jp = JitPlanner(structure, params)
+    sweep = Sweep(jp, params, KEY)
+    out["compile_batch_s"] = sweep.compile(a.n)
+    sweep(values)                                            # first execution (allocations)
+    sol, out["batch_s"] = sweep(values)
+    status = sol.status_names
+    out["batch_converged"] = sum(s == "converged" for s in status)
+
+    single = jax.jit(jp.solve)
+    t0 = time.perf_counter()
+    single = single.lower(params).compile()
+    out["compile_single_s"] = time.perf_counter() - t0
+    tasks = [scenario.set_path(params, KEY, float(values[i])) for i in pick]
+    jax.block_until_ready(single(tasks[0]))
+    t0 = time.perf_counter()
+    for q in tasks:
+        jax.block_until_ready(single(q))
+    out["jax_one_by_one_s"] = (time.perf_counter() - t0) * a.n / k
+
+    planner = Planner(structure, params)
+    planner.solve(tasks[0])
+    t0 = time.perf_counter()
+    ref = [planner.solve(q) for q in tasks]
+    out["osqp_one_by_one_s"] = (time.perf_counter() - t0) * a.n / k
+    obj = np.asarray(sol.objective)
+    rel = [abs(obj[i] - r.objective) / abs(r.objective) for i, r in zip(pick, ref) if r.status == "converged"]
+    out["max_rel_objective_vs_osqp"] = float(max(rel)) if rel else None
+    out["osqp_converged_in_sample"] = sum(r.status == "converged" for r in ref)
+
+    if a.ipopt:
+        import casadi_peer
+        raw = scenario.read(a.scenario)
+        total = 0.0
+        for i in pick:
+            raw["initial"]["velocity"][1] = float(values[i])
+            peer = casadi_peer.build(raw, expand=True)
+            t0 = time.perf_counter()
+            peer.solve()
+            total += time.perf_counter() - t0
+        out["ipopt_one_by_one_s"] = total * a.n / k
+    for name in ("jax", "osqp", "ipopt"):
+        if f"{name}_one_by_one_s" in out:
+            out[f"throughput_vs_{name}"] = out[f"{name}_one_by_one_s"] / out["batch_s"]
+    if a.json:
+        print(json.dumps(out))
+    else:
+        for key, v in out.items():
+            print(f"{key:>28}: {v:.4g}" if isinstance(v, float) else f"{key:>28}: {v}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
