@@ -9,6 +9,12 @@ their colourings, and the block-banded KKT layout over knots.  `solve` runs the 
 `solvers.sqp_jax` (a `lax.while_loop`, QPs by OSQP's ADMM in JAX); in a vmapped batch the
 converged members keep their values while the others iterate.  `plan(params)` wraps a jitted
 solve into a `Plan`.
+
+`solve` is differentiable in `params`: `jax.grad`, `jax.jacfwd`, `jax.jacrev` of any output
+(objective, α, trajectories, contact duration, peak force) take the tangent of the solution
+from the implicit function theorem on its KKT system (`solvers.implicit`): one linear solve on
+the SQP's own factorisation, never a derivative of the iterations.  `sensitivity_flag` indexes
+`solvers.implicit.FLAGS` (weakly active constraint, singular KKT, not converged).
 """
 from __future__ import annotations
 
@@ -19,6 +25,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from solvers.implicit import Implicit
 from solvers.nlp import ScaledNLP
 from solvers.result import STATUSES, Result
 from solvers.sqp_jax import JaxSQP
@@ -42,6 +49,7 @@ class Solution(NamedTuple):
     contact_duration: jax.Array
     peak_force: jax.Array
     impulse: jax.Array
+    sensitivity_flag: jax.Array  # index into solvers.implicit.FLAGS: what the derivatives mean here
 
     @property
     def status_names(self):
@@ -63,6 +71,9 @@ class JitPlanner:
                           options=self.options)
         self._contact_phase = jnp.asarray([ph.mode == CONTACT for ph in structure.phases], dtype=float)
         self._knots = jnp.asarray([ph.knots for ph in structure.phases], dtype=float)
+        self.implicit = Implicit(self.sqp, self.tr.bounds)
+        self._core = jax.custom_jvp(self._solve_core)
+        self._core.defjvp(self._core_jvp)
         self._plan = jax.jit(self.solve)
 
     @classmethod
@@ -71,19 +82,36 @@ class JitPlanner:
         return cls(structure, params, options), params
 
     def solve(self, params, x0=None) -> Solution:
-        """Plan the task `params` (pure JAX) from the default initial guess, or from x0."""
-        lo, hi = self.tr.bounds(params)
+        """Plan the task `params` (pure JAX, differentiable in params) from the default guess, or from x0."""
         x0 = self.tr.initial_guess(params) if x0 is None else x0
-        st = self.sqp.solve(x0, lo, hi, params)
-        nlp = self.nlp
-        x = st.z * nlp.s
+        x, aux = self._core(params, jax.lax.stop_gradient(x0))
+        aux = jax.lax.stop_gradient(aux)
         z = self.tr.unpack(x)
         h = z["dt"][self.structure.segment_phase]
         fn = z["f"] @ models.contact_normal(params)
-        return Solution(x=x, objective=st.d["f"] / nlp.obj_scale, status=st.status, iterations=st.it,
-                        constraint_violation=st.viol, kkt_residual=st.stat, alpha=z["alpha"], dt=z["dt"],
+        return Solution(x=x, objective=self.tr.objective(x, params), status=aux[0].astype(jnp.int32),
+                        iterations=aux[1].astype(jnp.int32), constraint_violation=aux[2], kkt_residual=aux[3],
+                        alpha=z["alpha"], dt=z["dt"],
                         contact_duration=jnp.sum(self._contact_phase * self._knots * z["dt"]),
-                        peak_force=jnp.max(fn), impulse=jnp.sum(h / 2 * (fn[:-1] + fn[1:])))
+                        peak_force=jnp.max(fn), impulse=jnp.sum(h / 2 * (fn[:-1] + fn[1:])),
+                        sensitivity_flag=aux[4].astype(jnp.int32))
+
+    def _sqp(self, params, x0):
+        lo, hi = self.tr.bounds(params)
+        st = self.sqp.solve(x0, lo, hi, params)
+        pt = self.implicit.point(st, params, st.status == STATUSES.index("converged"))
+        aux = jnp.stack([st.status, st.it, st.viol, st.stat, pt.flag]).astype(float)
+        return st, pt, (st.z * self.nlp.s, aux)
+
+    def _solve_core(self, params, x0):
+        """(x, [status, iterations, violation, KKT residual, flag]): the SQP, no derivative of its loop."""
+        return self._sqp(params, x0)[2]
+
+    def _core_jvp(self, primals, tangents):
+        params, x0 = primals
+        st, pt, out = self._sqp(params, x0)
+        dx = self.implicit.tangent(st, pt, params, tangents[0])
+        return out, (dx, jnp.zeros_like(out[1]))
 
     def plan(self, params, x0=None):
         """A `Plan` of one task, by the jitted solve (compiled on the first call)."""
