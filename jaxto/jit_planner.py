@@ -71,7 +71,7 @@ class JitPlanner:
                           options=self.options)
         self._contact_phase = jnp.asarray([ph.mode == CONTACT for ph in structure.phases], dtype=float)
         self._knots = jnp.asarray([ph.knots for ph in structure.phases], dtype=float)
-        self.implicit = Implicit(self.sqp, self.tr.bounds)
+        self.implicit = Implicit(self.sqp, self.tr.bounds, p)
         self._core = jax.custom_jvp(self._solve_core)
         self._core.defjvp(self._core_jvp)
         self._plan = jax.jit(self.solve)

@@ -19,7 +19,8 @@ Degenerate points are flagged (`FLAGS`), never hidden:
                  minimum); the derivative is zero;
   not_converged  the SQP did not converge; the derivative is zero.
 Constraints active with zero multiplier but implied by W (e.g. an inequality on a variable an
-equality fixes) move with W in every direction and are not flagged.
+equality fixes) move with W in every direction and are not flagged; nor are both halves of a
+two-sided bound written as two rows (-v ≤ a·x ≤ v with v = 0: an equality, held in W).
 """
 from __future__ import annotations
 
@@ -51,10 +52,12 @@ class KKTPoint(NamedTuple):
 class Implicit:
     """IFT tangents of a `JaxSQP` solution; `bounds(params) -> (lower, upper)` of the unscaled x."""
 
-    def __init__(self, sqp, bounds):
+    def __init__(self, sqp, bounds, params):
+        """params: a reference task (to find the two-sided bounds among the inequality rows)."""
         self.sqp, self.nlp, self.kkt, self.bounds = sqp, sqp.nlp, sqp.kkt, bounds
         n, me, mi, nb = sqp.sizes
         self._probe = jnp.asarray(1.0 + (np.arange(mi + nb) % 7) / 7.0)   # fixed weights for the span test
+        self._mirror = jnp.asarray(_mirrors(self.nlp, params) if mi else np.zeros(0, int))
 
     def point(self, st, params, converged) -> KKTPoint:
         """Working set, factor and flag at the final SQP state `st` (pure JAX)."""
@@ -67,8 +70,12 @@ class Implicit:
         mtol = MULT_TOL * jnp.maximum(1.0, jnp.max(jnp.abs(y), initial=0.0))
         up_act = hi[b] - zb <= ACTIVE_TOL * (1 + jnp.abs(hi[b]))
         lo_act = zb - lo[b] <= ACTIVE_TOL * (1 + jnp.abs(lo[b]))
-        active = jnp.concatenate([st.d["ci"] >= -ACTIVE_TOL, up_act | lo_act])
-        strong = jnp.abs(jnp.concatenate([st.li, st.lb])) > mtol
+        act_in = st.d["ci"] >= -ACTIVE_TOL
+        act_in = act_in & (self._mirror < 0) | act_in & act_in[self._mirror]       # a two-sided bound is
+        paired = act_in & (self._mirror >= 0)                                       # an equality: held
+        fixed = hi[b] - lo[b] <= ACTIVE_TOL * (1 + jnp.abs(hi[b]))
+        active = jnp.concatenate([act_in, up_act | lo_act])
+        strong = (jnp.abs(jnp.concatenate([st.li, st.lb])) > mtol) | jnp.concatenate([paired, fixed])
         W = jnp.concatenate([jnp.ones(me, bool), active & strong])
         upper = jnp.where(st.lb != 0, st.lb > 0, up_act)
         a = jnp.concatenate([st.d["je"], st.d["ji"], jnp.ones(nb)])
@@ -127,3 +134,14 @@ class Implicit:
         dbound = jnp.where(pt.upper, dhi[b], dlo[b]) / nlp.s[b]
         dz, _ = self._solve(pt, -dg, jnp.where(pt.W, jnp.concatenate([-dc, dbound]), 0.0))
         return jnp.where(pt.flag >= SINGULAR, 0.0, dz * nlp.s)
+
+
+def _mirrors(nlp, params, seed=0):
+    """For each inequality row the row whose gradient is its negative everywhere (the other half of a
+    two-sided bound), else -1: compared at two random points."""
+    rng = np.random.default_rng(seed)
+    jac = jax.jit(jax.jacfwd(nlp._cis))
+    key = np.concatenate([np.asarray(jac(jnp.asarray(rng.standard_normal(nlp.n)), params)) for _ in range(2)], 1)
+    key = np.round(key, 12) + 0.0
+    index = {k.tobytes(): i for i, k in enumerate(key)}
+    return np.asarray([index.get((0.0 - k).tobytes(), -1) for k in key], dtype=int)
