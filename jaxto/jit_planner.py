@@ -25,7 +25,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from solvers.implicit import Implicit
+from solvers.implicit import SINGULAR, Implicit
 from solvers.nlp import ScaledNLP
 from solvers.result import STATUSES, Result
 from solvers.sqp_jax import JaxSQP
@@ -86,6 +86,8 @@ class JitPlanner:
         x0 = self.tr.initial_guess(params) if x0 is None else x0
         x, aux = self._core(params, jax.lax.stop_gradient(x0))
         aux = jax.lax.stop_gradient(aux)
+        dead = aux[4] >= SINGULAR                       # no derivative here: every figure's is zero
+        params = jax.tree_util.tree_map(lambda v: jnp.where(dead, jax.lax.stop_gradient(v), v), params)
         z = self.tr.unpack(x)
         h = z["dt"][self.structure.segment_phase]
         fn = z["f"] @ models.contact_normal(params)

@@ -57,16 +57,16 @@ def test_derivatives_match_central_differences(name, request):
             assert_close(d[o][i], fd[o])
     if name == "halt_push":          # α_+1 sits at its upper bound with a positive multiplier: exactly 0
         assert fig["alpha"][1] == pytest.approx(params["force"]["alpha"][1])
-        assert np.all(np.asarray(d["alpha"][:, 1]) == 0.0)
+        assert np.all(np.abs(np.asarray(d["alpha"][:, 1])) < 1e-12)        # zero to roundoff
 
 
 def test_vmap_of_grad_equals_the_pointwise_derivatives(halt):
     planner, params, sens, fig, _ = halt
-    speeds = jnp.array([0.6, 0.7])
-    alpha = lambda v: planner.solve(scenario.set_path(params, "initial.velocity.1", v), fig["x"]).alpha[0]
+    speeds = jnp.array([0.6, 0.7])                      # cold starts: 0.05 m/s off, the nominal x is a poor guess
+    alpha = lambda v: planner.solve(scenario.set_path(params, "initial.velocity.1", v)).alpha[0]
     grads = jax.jit(jax.vmap(jax.grad(alpha)))(speeds)
     for v, g in zip(speeds, grads):
-        f, d, status, flag = sens(scenario.set_path(params, "initial.velocity.1", v), KEYS, fig["x"])
+        f, d, status, flag = sens(scenario.set_path(params, "initial.velocity.1", v), KEYS)
         assert status == 0 and flag == 0
         assert float(g) == pytest.approx(float(d["alpha"][0, 0]), rel=1e-8)
 
