@@ -98,10 +98,14 @@ class ScaledNLP:
         """Gradient-based scaling (as IPOPT): no row or objective gradient above 100 at the start."""
         g = jax.grad(self._fs)(z_ref, params)
         je, ji = jax.jit(self._jac_dense)(z_ref, params)
+        def factor(gmax):           # 1 where the reference gradient is not finite (nothing to scale by)
+            gmax = np.asarray(gmax, dtype=float)
+            return np.where(np.isfinite(gmax), np.minimum(1.0, 100.0 / np.maximum(gmax, 1e-12)), 1.0)
+
         rowmax = lambda J: np.max(np.abs(np.asarray(J)), axis=1, initial=0.0)
-        self.obj_scale = float(min(1.0, 100.0 / max(np.max(np.abs(g)), 1e-12)))
-        self.eq_scale = jnp.asarray(np.minimum(1.0, 100.0 / np.maximum(rowmax(je), 1e-12)))
-        self.in_scale = jnp.asarray(np.minimum(1.0, 100.0 / np.maximum(rowmax(ji), 1e-12)))
+        self.obj_scale = float(factor(np.max(np.abs(np.asarray(g)), initial=0.0)))
+        self.eq_scale = jnp.asarray(factor(rowmax(je)))
+        self.in_scale = jnp.asarray(factor(rowmax(ji)))
 
     # --- what one SQP iteration needs ---------------------------------------------------------
     def values(self, z, params):

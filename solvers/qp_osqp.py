@@ -70,6 +70,9 @@ class OSQPBackend:
         q = np.asarray(q, dtype=float)
         n, m = self.P.shape[0], self.A.shape[0]
         failed = QPSolution(np.zeros(n), np.zeros(m), "failed", False, 0)
+        data = [q] + [np.asarray(v, dtype=float) for v in (p_data, a_data) if v is not None]
+        if not all(np.all(np.isfinite(v)) for v in data) or np.any(l > u):
+            return failed            # OSQP would print its own error to stdout (breaking JSON output)
         try:
             if self._solver is None:
                 solver = osqp.OSQP()

@@ -93,3 +93,15 @@ def test_exit_code_follows_the_statuses_and_json_is_printed(monkeypatch, capsys,
     assert cli.main(["plan", *["halt"] * len(statuses), "--json"]) == code
     recs = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
     assert [r["status"] for r in recs] == statuses and all(r["file"] == "halt" for r in recs)
+
+
+def test_absurd_values_give_clean_json_and_exit_1(tmp_path):
+    raw = (scenario.importlib.resources.files("jaxto.scenarios") / "halt.toml").read_text()
+    bad = tmp_path / "huge.toml"
+    bad.write_text(raw.replace("half_size = 0.1", "half_size = 1e200"))
+    r = run("plan", str(bad), "--json")
+    assert r.returncode == 1, r.stderr[-1000:]
+    lines = r.stdout.strip().splitlines()
+    assert len(lines) == 1                              # nothing but the JSON line on stdout
+    assert json.loads(lines[0])["status"] != "converged"
+    assert "Traceback" not in r.stderr
