@@ -51,6 +51,13 @@ class _State(NamedTuple):
     status: jax.Array        # −1 while running
 
 
+def _measures(Ax, Px, Aty, z, q):
+    """(‖Ax − z‖∞, ‖Px + q + Aᵀy‖∞) and the norms OSQP scales them by."""
+    inf = lambda v: jnp.max(jnp.abs(v), initial=0.0)
+    return (inf(Ax - z), inf(Px + q + Aty), jnp.maximum(inf(Ax), inf(z)),
+            jnp.maximum(jnp.maximum(inf(Px), inf(Aty)), inf(q)))
+
+
 class JaxQP:
     """One QP family: fixed patterns of P (upper triangle) and A, and a KKT factorisation (`kkt`)."""
 
@@ -81,17 +88,14 @@ class JaxQP:
         cost = jnp.maximum(jnp.mean(cols), jnp.max(jnp.abs(d * q), initial=0.0))
         return d, e, 1.0 / jnp.clip(cost, 1e-4, 1e4)
 
-    def _residuals(self, ops, q, x, z, y, unscale):
-        """Primal/dual residuals and their scales, in the problem's own units."""
+    def _residuals(self, ops, q, x, z, y, unscale, scaled=False):
+        """Primal/dual residuals and their scales in the problem's own units (and, with
+        ``scaled``, also in the equilibrated units, from the same three products)."""
         k = self.kkt
         d, e, c = unscale
-        Ax, Px, Aty = k.amv(ops, x) / e, k.pmv(ops, x) / (c * d), k.armv(ops, y) / (c * d)
-        z, q = z / e, q / (c * d)
-        inf = lambda v: jnp.max(jnp.abs(v), initial=0.0)
-        rp, rd = inf(Ax - z), inf(Px + q + Aty)
-        sp = jnp.maximum(inf(Ax), inf(z))
-        sd = jnp.maximum(jnp.maximum(inf(Px), inf(Aty)), inf(q))
-        return rp, rd, sp, sd
+        Ax, Px, Aty = k.amv(ops, x), k.pmv(ops, x), k.armv(ops, y)
+        own = _measures(Ax / e, Px / (c * d), Aty / (c * d), z / e, q / (c * d))
+        return (own, _measures(Ax, Px, Aty, z, q)) if scaled else own
 
     def _certificates(self, ops, q, l, u, dx, dy, unscale):
         o, k, inf = self.o, self.kkt, lambda v: jnp.max(jnp.abs(v), initial=0.0)
@@ -168,14 +172,13 @@ class JaxQP:
             x, z, y, dx, dy = self._iterate(ops, fac, q, l, u, rho_v, (st.x, st.z, st.y, st.dx, st.dy),
                                             o["check"], penalty)
             it = st.it + o["check"]
-            rp, rd, sp, sd = self._residuals(ops, q, x, z, y, un)
+            (rp, rd, sp, sd), (srp, srd, ssp, ssd) = self._residuals(ops, q, x, z, y, un, scaled=True)
             done = (rp <= o["eps_abs"] + o["eps_rel"] * sp) & (rd <= o["eps_abs"] + o["eps_rel"] * sd)
             pinf, dinf = self._certificates(ops, q, l, u, dx, dy, un)
             pinf = pinf & jnp.all(jnp.isinf(penalty))
             finite = ok & jnp.all(jnp.isfinite(x)) & jnp.all(jnp.isfinite(y))
             status = jnp.where(~finite, FAILED, jnp.where(done, SOLVED, jnp.where(
                 pinf, INFEASIBLE, jnp.where(dinf, UNBOUNDED, jnp.where(it >= o["max_iter"], INACCURATE, -1)))))
-            srp, srd, ssp, ssd = self._residuals(ops, q, x, z, y, (1.0, 1.0, 1.0))    # scaled, for ρ
             ratio = jnp.sqrt((srp / jnp.maximum(ssp, 1e-30)) / jnp.maximum(srd / jnp.maximum(ssd, 1e-30), 1e-30))
             rho_new = jnp.clip(st.rho * ratio, RHO_MIN, RHO_MAX)
             change = ((rho_new > o["adapt_tol"] * st.rho) | (rho_new < st.rho / o["adapt_tol"])) & (status < 0)

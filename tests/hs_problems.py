@@ -1,26 +1,5 @@
-"""Hock-Schittkowski test problems for the generic NLP solver (`solvers.solve`).
-
-Every problem is written in the contract's form (see DESIGN.md, "The generic solver
-contract"):
-
-    minimize objective(x, params)
-    s.t.     eq(x, params)   = 0
-             ineq(x, params) <= 0      (HS states g(x) >= 0; here these are negated)
-             lower <= x <= upper
-
-`params` is unused.  Each function also takes a keyword `m` (default `jax.numpy`) that
-supplies `sin, cos, exp, log, sqrt, stack`; passing a namespace of CasADi functions
-builds the same expressions symbolically (used by the independent verification with
-IPOPT).  Array data is plain float64 numpy, so importing this module before or after
-`jax_enable_x64` makes no difference.
-
-Source: W. Hock, K. Schittkowski, "Test Examples for Nonlinear Programming Codes",
-LNEMS 187, Springer 1981, and K. Schittkowski's collection of the same problems.
-`f_star` is the published optimal value; where HS gives a closed form it is evaluated
-exactly, otherwise the published digits are extended by a tight IPOPT / SLSQP solve
-that agrees with every published digit.  `x_star` is given where known in closed form or
-to the published accuracy; None where the minimizer is not unique.
-"""
+"""Hock-Schittkowski problems HS1-HS21 in the contract's form; the form, the `m` namespace
+and the sources of `f_star` are described in `hs_base`."""
 
 from __future__ import annotations
 
