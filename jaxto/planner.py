@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import time
 
+import jax
 import numpy as np
 
 import solvers
@@ -33,6 +34,7 @@ class Planner:
             raise ValueError(f"options['qp']: unknown QP back-end {self.qp!r} (available: 'osqp', 'jax')")
         p = reference_params
         self.jit = None
+        self._start = jax.jit(lambda q: (*self.tr.bounds(q), self.tr.initial_guess(q)))
         if self.qp == "jax":
             from .jit_planner import JitPlanner
             self.jit = JitPlanner(structure, p, self.options)
@@ -56,8 +58,8 @@ class Planner:
         if self.jit is not None:
             return self.jit.plan(params, x0)
         t0 = time.perf_counter()
-        lo, hi = self.tr.bounds(params)
-        x0 = self.tr.initial_guess(params) if x0 is None else x0
+        lo, hi, guess = self._start(params)
+        x0 = guess if x0 is None else x0
         res = solvers.run(SQP(self.nlp, lo, hi, params, self.options), x0)
         plan = self.to_plan(res, params)
         plan.solve_seconds = time.perf_counter() - t0

@@ -104,11 +104,13 @@ def main(argv=None):
     ap.add_argument("-n", type=int, default=30, help="tasks per scenario")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", help="write every row and the summaries to this file")
+    ap.add_argument("--qp-eps", type=float, default=None, help="OSQP's tolerances in the SQP (default: the SQP's)")
     a = ap.parse_args(argv)
+    options = None if a.qp_eps is None else {"qp_eps": a.qp_eps}
     t0 = time.perf_counter()
     out = {}
     for name in a.scenario:
-        rows = run_scenario(name, a.n, a.seed)
+        rows = run_scenario(name, a.n, a.seed, options)
         out[name] = dict(rows=rows, summary=summary(rows))
     for name in a.scenario:
         print(name, json.dumps(out[name]["summary"]))

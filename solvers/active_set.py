@@ -22,8 +22,11 @@ EPS_REG = 1e-10
 
 class ActiveSetPolish:
     def __init__(self, h_rows, h_cols, a_layout, n, m, n_eq, rounds=40, tol=1e-9):
-        self.h_rows, self.h_cols = h_rows, h_cols
+        self.h_rows, self.h_cols = np.asarray(h_rows), np.asarray(h_cols)
         self.a = a_layout
+        order = np.argsort(a_layout.perm)            # COO position → CSC position
+        self._a_rows = a_layout.indices[order]
+        self._a_cols = np.repeat(np.arange(n), np.diff(a_layout.indptr))[order]
         self.n, self.m, self.n_eq = n, m, n_eq
         self.rounds, self.tol = rounds, tol
         self.ladder = Ladder()
@@ -51,10 +54,11 @@ class ActiveSetPolish:
         upper, lower = (w.copy() for w in working)
         upper &= ~eq & fin_u
         lower &= ~eq & fin_l & ~upper
-        H = sp.coo_matrix((h_data, (self.h_rows, self.h_cols)), shape=(n, n)).tocsc()
+        h_data = np.asarray(h_data, float)
+        a_data = np.asarray(a_data, float)
         for _ in range(self.rounds):
             w = np.flatnonzero(eq | upper | lower)
-            sol = self._solve(H, A[w], g, np.where(eq | upper, u, l)[w], floor)
+            sol = self._solve(h_data, a_data, w, g, np.where(eq | upper, u, l)[w], floor)
             if sol is None:
                 return None
             d, yw = sol
@@ -82,24 +86,37 @@ class ActiveSetPolish:
             upper[k] = lower[k] = False
         return None
 
-    def _solve(self, H, Aw, g, b, floor=0.0):
-        n, k = self.n, Aw.shape[0]
+    def _solve(self, h_data, a_data, w, g, b, floor=0.0):
+        """(d, y_W) of the KKT system on the working set w, its upper triangle assembled as one COO."""
+        n, k = self.n, len(w)
+        pos = np.full(self.m, -1)
+        pos[w] = np.arange(k)
+        sel = pos[self._a_rows] >= 0
+        diag = np.arange(n + k)
+        rows = np.concatenate([self.h_rows, self._a_cols[sel], diag])
+        cols = np.concatenate([self.h_cols, n + pos[self._a_rows[sel]], diag])
+        fixed = np.concatenate([h_data, a_data[sel]])
+        reg = np.concatenate([np.zeros(n), np.full(k, -EPS_REG)])
 
         def build(delta):
-            kkt = sp.bmat([[H + delta * sp.eye(n), Aw.T], [None, -EPS_REG * sp.eye(k)]], format="csc")
-            return sp.triu(kkt, format="csc")
+            shift = np.concatenate([np.full(n, delta), reg[n:]])
+            return sp.csc_matrix((np.concatenate([fixed, shift]), (rows, cols)), shape=(n + k, n + k))
 
         try:
             delta, fac = self.ladder.search(build, n, floor)
         except FloatingPointError:
             return None
-        Hd = H + sp.triu(H, 1).T + delta * sp.eye(n)
+        upper = build(delta)
+        off = sp.triu(upper, 1)
+        d_un = upper.diagonal() - np.concatenate([np.zeros(n), reg[n:]])   # the unregularised diagonal
+
+        def kkt(v):
+            return off @ v + off.T @ v + d_un * v
+
         rhs = np.concatenate([-g, b])
         sol = fac.solve(rhs)
         for _ in range(self.refine):          # iterative refinement against the unregularised KKT system
-            d, y = sol[:n], sol[n:]
-            res = rhs - np.concatenate([Hd @ d + Aw.T @ y, Aw @ d])
-            sol = sol + fac.solve(res)
+            sol = sol + fac.solve(rhs - kkt(sol))
         if not np.all(np.isfinite(sol)):
             return None
         return sol[:n], sol[n:]

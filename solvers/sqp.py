@@ -22,7 +22,7 @@ from .qp_osqp import OSQPBackend, QPSolution
 
 DEFAULTS = dict(max_iterations=200, feasibility_tol=1e-8, stationarity_tol=1e-6,
                 complementarity_tol=1e-6, armijo=1e-4, max_backtracks=12, nu_max=1e8,
-                stall_iterations=6, verbose=False, damped_retry=True, convex_retry=True, row_labels=None)
+                stall_iterations=6, qp_eps=1e-6, verbose=False, damped_retry=True, convex_retry=True, row_labels=None)
 
 
 class SQP:
@@ -36,7 +36,8 @@ class SQP:
         self.sizes = (n, me, mi, nb)
         a_rows = np.concatenate([nlp.je.rows, me + nlp.ji.rows, me + mi + np.arange(nb)])
         a_cols = np.concatenate([nlp.je.cols, nlp.ji.cols, self.bounded])
-        self.qp = OSQPBackend(nlp.h.rows, nlp.h.cols, a_rows, a_cols, n, me + mi + nb)
+        eps = self.o["qp_eps"]
+        self.qp = OSQPBackend(nlp.h.rows, nlp.h.cols, a_rows, a_cols, n, me + mi + nb, eps_abs=eps, eps_rel=eps)
         self.elastic = ElasticQP(nlp.h.rows, nlp.h.cols, nlp.je, nlp.ji, self.bounded, n)
         self._diag = np.flatnonzero(nlp.h.rows == nlp.h.cols)
         self.convex = Ladder()
