@@ -39,13 +39,14 @@ def _halt_distance(t, v, f_d, mass, alpha):
     return v * t - f_d / mass * y
 
 
-def _quintic(p0, p1, v1, duration, tau):
-    """Position, velocity, acceleration at times tau of the quintic from rest at p0 to (p1, v1, a = 0)."""
+def _quintic(p0, p1, v1, duration, tau, v0=0.0):
+    """Position, velocity, acceleration at times tau of the quintic from (p0, v0, a = 0) to (p1, v1, a = 0)."""
     def pos(t):
         s = t / duration
         h1 = 10 * s**3 - 15 * s**4 + 6 * s**5
         hv = duration * (-4 * s**3 + 7 * s**4 - 3 * s**5)
-        return p0 + h1 * (p1 - p0) + hv * v1
+        h0 = duration * (s - 6 * s**3 + 8 * s**4 - 3 * s**5)
+        return p0 + h1 * (p1 - p0) + hv * v1 + h0 * v0
 
     vel = jax.jacfwd(pos)
     return jax.vmap(pos)(tau), jax.vmap(vel)(tau), jax.vmap(jax.jacfwd(vel))(tau)
@@ -168,7 +169,8 @@ def guess(tr, params):
         hk = h[kc - 1]
         target = c[kc] - hk * yd[kc]
         free = np.arange(kc)
-        pc, vc, ac = _quintic(ini["ee_position"], target, yd[kc], jnp.maximum(t[kc - 1], 1e-3), t[free])
+        pc, vc, ac = _quintic(ini["ee_position"], target, yd[kc], jnp.maximum(t[kc - 1], 1e-3), t[free],
+                              ini["ee_velocity"])
         lo, hi = params["robot"]["workspace_lo"], params["robot"]["workspace_hi"]
         c, cd, cdd = c.at[free].set(jnp.clip(pc, lo, hi)), cd.at[free].set(vc), cdd.at[free].set(ac)
     after = np.flatnonzero((s.knot_mode != CONTACT) & (np.arange(s.n_knots) > kc))

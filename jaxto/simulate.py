@@ -31,10 +31,13 @@ def steps_for(plans, sc: Scene, hold=1.0) -> int:
     return int(math.ceil((max(p.time[-1] for p in plans) + hold) / sc.timestep))
 
 
-def reference(plan, sc: Scene, steps) -> controller.Reference:
-    """The plan's Reference, with its contact time and planned object speed (for the playbacks)."""
+def reference(plan, sc: Scene, steps, start=0.0) -> controller.Reference:
+    """The plan's Reference, with its contact time and planned object speed (for the playbacks).
+
+    start: the time (a multiple of the timestep) at which the plan's clock starts; rows before it
+    hold the plan's first knot."""
     n = plan.normal
-    ref = controller.playback(plan.time, plan.traj["c"], plan.traj["cd"],
+    ref = controller.playback(plan.time + start, plan.traj["c"], plan.traj["cd"],
                               plan.traj["f"] @ n, plan.traj["fd"] @ n, plan.stiffness, n, plan.mass,
                               sc.timestep, steps, ee_mass=sc.ee_mass)
-    return ref._replace(contact_time=np.float32(plan.contact_start), speed=np.float32(-plan.traj["yd"][0] @ n))
+    return ref._replace(contact_time=np.float32(plan.contact_start + start), speed=np.float32(-plan.traj["yd"][0] @ n))

@@ -112,7 +112,7 @@ class Transcription:
         rows += [("object stops at handover", yd[self._handover])]
         ini = params["initial"]
         rows += [("initial state", r) for r in (y[0] - ini["position"], yd[0] - ini["velocity"],
-                                                 c[0] - ini["ee_position"], cd[0])]
+                                                 c[0] - ini["ee_position"], cd[0] - ini["ee_velocity"])]
         goal = params["goal"]
         if self.s.goal_velocity:
             rows += [("goal velocity", yd[-1] - goal["velocity"])]

@@ -23,7 +23,8 @@ MAX_KNOTS = 1000          # per phase: beyond this a typo, not a task
 SCHEMA = {
     "object": {"mass": ("scalar", "positive"), "half_size": ("scalar", "positive"),
                "rolling_friction": ("scalar", "nonneg")},
-    "initial": {"position": ("vector", None), "velocity": ("vector", None), "ee_position": ("vector", None)},
+    "initial": {"position": ("vector", None), "velocity": ("vector", None), "ee_position": ("vector", None),
+                "ee_velocity": ("vector", None)},   # optional, zero by default (a re-plan starts moving)
     "goal": {"velocity": ("vector", None), "position": ("vector", None)},
     "robot": {"workspace_lo": ("vector", None), "workspace_hi": ("vector", None),
               "max_acceleration": ("scalar", "positive"), "max_force": ("scalar", "positive"),

@@ -6,7 +6,7 @@ import functools
 import mujoco
 import numpy as np
 
-from . import controller
+from . import controller, friction
 from .controller import Reference, control
 from .rollout import Trace
 from .scene import Scene
@@ -41,6 +41,8 @@ def run_one(scene: Scene, ref: Reference, qpos0, qvel0, playback="time") -> Trac
         clock = controller.sense(np, playback, ref, clock, k, dt, -n @ (d.qpos[:nu] - y_start))
         row = controller.row_at(np, ref, clock, k * dt, dt)
         d.ctrl[:] = control(np, row, d.qpos[nu:] + r * n, d.qvel[nu:], clock.latched, scene.ee_mass)
+        if scene.rolling_friction > 0:
+            d.qfrc_applied[:nu] = friction.force(np, d.qvel[:nu], scene.rolling_friction, scene.object_mass)
         mujoco.mj_step(m, d)
         force[k] = contact_normal_force(d, n)
         y[k], yd[k], c[k], cd[k] = d.qpos[:nu], d.qvel[:nu], d.qpos[nu:] + r * n, d.qvel[nu:]

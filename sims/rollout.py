@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
-from . import controller
+from . import controller, friction
 from .controller import Reference, control
 from .scene import Scene
 
@@ -42,6 +42,7 @@ def make_rollout(scene: Scene, playback="time"):
     with jax.enable_x64(False):
         mx = _f32(mjx.put_model(scene.model()))
     nu, r, me, dt = scene.dim, scene.tip_radius, scene.ee_mass, scene.timestep
+    mu, mass = scene.rolling_friction, scene.object_mass
 
     def one(ref: Reference, qpos0, qvel0):
         d0 = _f32(mjx.make_data(mx)).replace(qpos=qpos0, qvel=qvel0)
@@ -51,7 +52,11 @@ def make_rollout(scene: Scene, playback="time"):
             clock = controller.sense(jnp, playback, ref, clock, k, dt, -ref.normal @ (d.qpos[:nu] - qpos0[:nu]))
             row = controller.row_at(jnp, ref, clock, k * dt, dt)
             u = control(jnp, row, d.qpos[nu:] + r * ref.normal, d.qvel[nu:], clock.latched, me)
-            d = mjx.step(mx, d.replace(ctrl=u.astype(jnp.float32)))
+            d = d.replace(ctrl=u.astype(jnp.float32))
+            if mu > 0:
+                fr = friction.force(jnp, d.qvel[:nu], mu, mass)
+                d = d.replace(qfrc_applied=d.qfrc_applied.at[:nu].set(fr.astype(jnp.float32)))
+            d = mjx.step(mx, d)
             fn = contact_normal_force(d, ref.normal)
             c = d.qpos[nu:] + r * ref.normal
             clock = controller.latch(jnp, playback, ref, clock, (k + 1) * dt, c, fn, dt)

@@ -1,0 +1,86 @@
+"""Figures and CSV of `jaxto experiment --out DIR`: the paper's experiment plots, and the open/closed-loop curves."""
+from __future__ import annotations
+
+import csv
+import json
+import os
+
+import numpy as np
+
+
+def _csv(path, cols):
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        w.writerows(zip(*(np.asarray(v).tolist() for v in cols.values())))
+
+
+def write_runs(out, runs):
+    """runs: [(summary, curves)] of `Experiment.run`. force.png (every speed), positions.png (the fastest)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    os.makedirs(out, exist_ok=True)
+    for s, c in runs:
+        every = int(round(0.01 / (c["time"][1] - c["time"][0])))       # the force sensor at 100 Hz
+        _csv(os.path.join(out, f"experiment_{s['speed']:.2f}.csv"),
+             {"time": c["time"], "force": c["force"], "baseline_force": c["baseline_force"],
+              "planned_force": c["planned_force"], "object_face": c["object_face"], "ee": c["ee"],
+              "sensor_100hz": np.isin(np.arange(len(c["time"])), np.arange(every - 1, len(c["time"]), every))})
+    with open(os.path.join(out, "summary.json"), "w") as fh:
+        json.dump([s for s, _ in runs], fh, indent=1)
+    fig, axes = plt.subplots(1, len(runs), figsize=(5.5 * len(runs), 3.6), squeeze=False)
+    for ax, (s, c) in zip(axes[0], runs):
+        every = int(round(0.01 / (c["time"][1] - c["time"][0])))
+        t, k = c["time"], slice(every - 1, None, every)
+        ax.plot(t[k], c["baseline_force"][k], color="tab:red", lw=1, label=f"compliance K = 10 (peak {s['baseline_peak_force']:.0f} N)")
+        ax.plot(t[k], c["force"][k], color="tab:blue", lw=1.5, label=f"impact-aware (peak {s['peak_force']:.0f} N)")
+        ax.plot(t, c["planned_force"], color="k", ls="--", lw=1, label="planned")
+        ax.set_yscale("symlog", linthresh=20)
+        ax.set(xlabel="time [s]", ylabel="contact force [N] (100 Hz samples)",
+               title=f"{s['speed']:.2f} m/s" + (f", re-planning {s['replan_hz']:g} Hz" if s["replan_hz"] else ", open loop"))
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "force.png"), dpi=120)
+    s, c = max(runs, key=lambda r: r[0]["speed"])
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    ax.plot(c["time"], c["object_face"], label="object (face)")
+    ax.plot(c["time"], c["ee"], label="end-effector")
+    ax.plot(c["sample_time"], c["sample_object"] + (c["object_face"][0] - c["object"][0]), ".", ms=2,
+            color="gray", label="tracked (100 Hz, face)")
+    ax.set(xlabel="time [s]", ylabel="position along the motion [m]", title=f"positions at {s['speed']:.2f} m/s")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "positions.png"), dpi=120)
+    plt.close("all")
+
+
+def write_study(out, summaries, rows):
+    """success.png: success and peak force against ε (the widest spread), and success against the spread."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, "study.json"), "w") as fh:
+        json.dump(summaries, fh, indent=1)
+    for s, r in zip(summaries, rows):
+        _csv(os.path.join(out, f"study_{s['spread']:.2f}.csv"),
+             {"epsilon": r["epsilon"], **{f"{m}_{k}": r[m][k] for m in ("open_loop", "replan") for k in r[m]}})
+    fig, axes = plt.subplots(1, 3, figsize=(15, 3.6))
+    r, s = rows[-1], summaries[-1]
+    for m, color in (("open_loop", "tab:red"), ("replan", "tab:blue")):
+        axes[0].plot(r["epsilon"], r[m]["peak_force"], "o-", ms=3, color=color, label=m.replace("_", " "))
+        axes[1].plot(r["epsilon"], r[m]["success"].astype(float), "o", ms=4, color=color, label=m.replace("_", " "))
+        axes[2].plot([q["spread"] for q in summaries], [q[m]["success_rate"] for q in summaries], "o-", color=color,
+                     label=m.replace("_", " "))
+    axes[0].set(xlabel="velocity-estimation error ε", ylabel="peak force [N]", yscale="log",
+                title=f"{s['speed']:.2f} m/s, re-planning {s['replan_hz']:g} Hz")
+    axes[1].set(xlabel="velocity-estimation error ε", ylabel="success", ylim=(-0.1, 1.1))
+    axes[2].set(xlabel="spread S (ε over ±S)", ylabel="success rate", ylim=(-0.05, 1.05))
+    for ax in axes:
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "replan.png"), dpi=120)
+    plt.close("all")

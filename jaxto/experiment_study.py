@@ -1,0 +1,39 @@
+"""Open loop against closed-loop re-planning under velocity-estimation error (`jaxto experiment --spread`).
+
+For each ε on a grid over ±S, two members run the experiment pipeline in one batch: the open-loop
+plan (planned once for ẏ_fit / (1 + ε), played on its own clock) and the same first plan re-planned
+at HZ during the approach. Success is jaxto.robustness's: halted, contact kept, not diverged, and
+a peak force within FORCE_FACTOR × the plan's planned peak (the plan in force at contact).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from sims import estimation
+
+from .replanning import Member
+from .robustness import FORCE_FACTOR, epsilons, percentiles
+
+
+def compare(experiment, speed, spread, samples, replan, noise=estimation.NOISE, seed=0, engine="c", log=lambda m: None):
+    """(summary, rows) at one spread: success rates and peak forces of open loop and re-planning."""
+    eps = epsilons(samples, spread)
+    members = [Member("aware", float(e), False) for e in eps] + [Member("aware", float(e), True) for e in eps]
+    out = experiment.pipeline(engine).run(members, speed, noise, replan, seed, log)
+    m = experiment.evaluate(out)
+    planned = np.array([p[-1][1].peak_force if p else np.nan for p in out.plans])
+    success = m["success"] & ~m["diverged"] & (m["peak_force"] <= FORCE_FACTOR * planned)
+    n = len(eps)
+    summary = {"speed": float(speed), "spread": float(spread), "samples": int(samples), "replan_hz": float(replan),
+               "noise": float(noise), "engine": engine}
+    rows = {"epsilon": eps}
+    for name, sl in (("open_loop", slice(0, n)), ("replan", slice(n, 2 * n))):
+        summary[name] = {"success_rate": float(np.mean(success[sl])),
+                         "contact_lost_rate": float(np.mean(m["contact_lost"][sl])),
+                         "halted_rate": float(np.mean(m["halted"][sl])), "peak_force": percentiles(m["peak_force"][sl]),
+                         "plans": float(np.mean([len(p) for p in out.plans[sl]]))}
+        rows[name] = {"success": success[sl], "peak_force": m["peak_force"][sl], "contact_lost": m["contact_lost"][sl],
+                      "halted": m["halted"][sl]}
+    ticks = [1e3 * (a + b) for a, b, _ in out.latency[1:]]
+    summary["replan_call_ms"] = percentiles(ticks) if ticks else None
+    return summary, rows

@@ -1,0 +1,118 @@
+"""State estimation from tracked object positions (the paper's motion capture at 100 Hz).
+
+The object rolls with rolling friction (sims.friction): while it moves, it decelerates by μ_r g
+along its direction of motion u = ẏ0 / |ẏ0|, so that
+
+    y(t) = y0 + ẏ0 τ − ½ μ_r g τ² u,   τ = min(t − t_ref, |ẏ0| / (μ_r g))  (it stops, then rests).
+
+`fit` finds y0, ẏ0 and μ_r by least squares on a window of noisy positions with optax's L-BFGS
+(jitted; samples are padded to a fixed length and masked, so a growing window during re-planning
+does not recompile) and reports r² (1 − residual / total sum of squares of the positions) and the
+rms residual. `predict` gives the fitted position and velocity at any time (the planner's
+initial state). `track` samples a Trace at the sensing rate with Gaussian noise σ.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from .friction import GRAVITY
+
+SENSING_RATE = 100.0     # Hz (the paper's motion capture)
+NOISE = 1e-3             # m: default σ of a position sample
+MAX_SAMPLES = 256        # padded window length (2.56 s at 100 Hz)
+ITERATIONS = 60          # L-BFGS iterations (the problem is nearly linear: it converges in a few)
+
+
+class Estimate(NamedTuple):
+    position: np.ndarray   # (ν,) fitted y at t_ref
+    velocity: np.ndarray   # (ν,) fitted ẏ at t_ref
+    friction: float        # fitted μ_r (may come out slightly negative from noise; clip before planning)
+    t_ref: float           # time of the window's first sample
+    r2: float
+    rms: float             # m, rms residual of the positions
+    samples: int
+
+
+def _model(theta, tau):
+    """Positions (T, ν) at times tau since t_ref for theta = (y0, ẏ0, μ_r) packed as one vector."""
+    nu = (theta.shape[0] - 1) // 2
+    y0, v0, mu = theta[:nu], theta[nu:2 * nu], theta[-1]
+    speed = jnp.sqrt(jnp.sum(v0**2) + 1e-12)
+    stop = jnp.where(mu > 0, speed / (jnp.maximum(mu, 1e-12) * GRAVITY), jnp.inf)
+    s = jnp.minimum(tau, stop)[:, None]
+    return y0 + v0 * s - 0.5 * mu * GRAVITY * s**2 * (v0 / speed)
+
+
+@jax.jit
+def _fit(tau, pos, mask):
+    """L-BFGS on the mean squared residual (scaled to mm²); returns (theta, loss)."""
+    w = mask / jnp.maximum(jnp.sum(mask), 1.0)
+    n = jnp.sum(mask)
+    first, last = pos[0], jnp.sum(pos * (jnp.arange(pos.shape[0]) == n - 1)[:, None], 0)
+    span = jnp.maximum(jnp.sum(tau * (jnp.arange(pos.shape[0]) == n - 1)), 1e-3)
+    theta0 = jnp.concatenate([first, (last - first) / span, jnp.zeros(1)])
+
+    def loss(theta):
+        r = (_model(theta, tau) - pos) * 1e3
+        return jnp.sum(w * jnp.sum(r**2, axis=-1))
+
+    opt = optax.lbfgs()
+    value_and_grad = optax.value_and_grad_from_state(loss)
+
+    def step(carry, _):
+        theta, state = carry
+        value, grad = value_and_grad(theta, state=state)
+        updates, state = opt.update(grad, state, theta, value=value, grad=grad, value_fn=loss)
+        return (optax.apply_updates(theta, updates), state), None
+
+    (theta, _), _ = jax.lax.scan(step, (theta0, opt.init(theta0)), None, length=ITERATIONS)
+    return theta, loss(theta)
+
+
+def fit(times, positions) -> Estimate:
+    """Fit (y0, ẏ0, μ_r) to positions (T, ν) sampled at times (T,), T ≥ 4, at most MAX_SAMPLES (the latest kept)."""
+    times, positions = np.asarray(times, np.float64), np.asarray(positions, np.float64)
+    if len(times) < 4:
+        raise ValueError(f"estimation needs at least 4 samples (got {len(times)})")
+    times, positions = times[-MAX_SAMPLES:], positions[-MAX_SAMPLES:]
+    n, nu = positions.shape
+    pad = MAX_SAMPLES - n
+    tau = np.concatenate([times - times[0], np.full(pad, times[-1] - times[0])])
+    pos = np.concatenate([positions, np.repeat(positions[-1:], pad, 0)])
+    mask = np.concatenate([np.ones(n), np.zeros(pad)])
+    with jax.enable_x64(True):
+        theta, _ = _fit(jnp.asarray(tau), jnp.asarray(pos), jnp.asarray(mask))
+        pred = np.asarray(_model(theta, jnp.asarray(tau[:n])))
+    theta = np.asarray(theta)
+    res = np.sum((positions - pred) ** 2)
+    tot = np.sum((positions - positions.mean(0)) ** 2)
+    return Estimate(theta[:nu], theta[nu:2 * nu], float(theta[-1]), float(times[0]),
+                    float(1.0 - res / tot) if tot > 0 else float("nan"), float(np.sqrt(res / n)), int(n))
+
+
+def predict(est: Estimate, t):
+    """(positions (T, ν), velocities (T, ν)) of the fitted motion at absolute times t."""
+    t = np.atleast_1d(np.asarray(t, np.float64))
+    v0, mu = np.asarray(est.velocity), est.friction
+    speed = np.linalg.norm(v0)
+    u = v0 / speed
+    tau = np.maximum(t - est.t_ref, 0.0)
+    s = np.minimum(tau, speed / (mu * GRAVITY)) if mu > 0 else tau
+    y = est.position + v0 * s[:, None] - 0.5 * mu * GRAVITY * s[:, None] ** 2 * u
+    yd = (speed - mu * GRAVITY * s)[:, None] * u
+    return y, yd
+
+
+def track(times, positions, sigma=NOISE, rng=None, rate=SENSING_RATE):
+    """Samples of a trajectory (positions (T, ν) at times (T,)) at `rate`, with Gaussian noise σ: (t, y)."""
+    times, positions = np.asarray(times), np.asarray(positions, np.float64)
+    dt = times[1] - times[0]
+    every = int(round(1.0 / (rate * dt)))
+    idx = np.flatnonzero(np.round(times / dt).astype(int) % every == 0)
+    rng = np.random.default_rng() if rng is None else rng
+    return times[idx], positions[idx] + sigma * rng.standard_normal(positions[idx].shape)
