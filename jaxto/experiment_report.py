@@ -38,6 +38,8 @@ def write_runs(out, runs):
         ax.plot(t[k], c["force"][k], color="tab:blue", lw=1.5, label=f"impact-aware (peak {s['peak_force']:.0f} N)")
         ax.plot(t, c["planned_force"], color="k", ls="--", lw=1, label="planned")
         ax.set_yscale("symlog", linthresh=20)
+        ax.set_yticks([0, 10, 20, 50, 100, 200, 500, 1000, 2000])
+        ax.set_yticklabels(["0", "10", "20", "50", "100", "200", "500", "1000", "2000"])
         ax.set(xlabel="time [s]", ylabel="contact force [N] (100 Hz samples)",
                title=f"{s['speed']:.2f} m/s" + (f", re-planning {s['replan_hz']:g} Hz" if s["replan_hz"] else ", open loop"))
         ax.legend(fontsize=7)
