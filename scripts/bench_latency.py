@@ -19,7 +19,7 @@ import numpy as np
 jax.config.update("jax_enable_x64", True)
 
 from jaxto import scenario  # noqa: E402
-from jaxto.replanning import Planning, task  # noqa: E402
+from jaxto.replanning import BUDGET, WINDOW, Planning, task  # noqa: E402
 from sims import estimation  # noqa: E402
 
 
@@ -35,8 +35,10 @@ def main():
     v = np.asarray(params["initial"]["velocity"])
     u = v / np.linalg.norm(v)
     speed, mu = float(np.linalg.norm(v)), 0.005
-    t = np.arange(1, 21) * 0.01
-    clean = np.asarray(params["initial"]["position"]) + np.outer(speed * t - 0.5 * mu * 9.81 * t**2, u)
+    t = np.arange(1, 21) * 0.01                      # the window; the plan starts at t_plan (the pipeline's)
+    t_plan = WINDOW + BUDGET
+    s = lambda tt: speed * tt - 0.5 * mu * 9.81 * tt**2  # noqa: E731
+    clean = np.asarray(params["initial"]["position"]) + np.outer(s(t) - s(t_plan), u)   # at the scenario's start then
     estimation.fit(t, clean)
     planning.solve([params], [None], [True])
     compile_s = time.perf_counter() - t0
@@ -48,7 +50,7 @@ def main():
         s = time.perf_counter()
         est = estimation.fit(t, clean + 1e-3 * rng.standard_normal(clean.shape))
         rows["fit"].append(time.perf_counter() - s)
-        y, yd = (x[0] for x in estimation.predict(est, t[-1]))
+        y, yd = (x[0] for x in estimation.predict(est, t_plan))
         p0 = task(params, y, yd, c0, np.zeros_like(c0), est.friction)
         (plan,), sec = planning.solve([p0], [None], [True])
         rows["plan_guess"].append(sec)
@@ -56,7 +58,7 @@ def main():
         tk = 0.05                                   # the next tick: the end-effector is moving
         c = np.array([np.interp(tk, plan.time, plan.traj["c"][:, j]) for j in range(len(c0))])
         cd = np.array([np.interp(tk, plan.time, plan.traj["cd"][:, j]) for j in range(len(c0))])
-        y1, yd1 = (x[0] for x in estimation.predict(est, t[-1] + tk))
+        y1, yd1 = (x[0] for x in estimation.predict(est, t_plan + tk))
         p1 = task(params, y1, yd1, c, cd, est.friction)
         for key, x0, fresh in (("replan_warm", plan.x, False), ("replan_guess", None, True)):
             (q,), sec = planning.solve([p1], [x0], [fresh])
