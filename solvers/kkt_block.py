@@ -164,46 +164,50 @@ class BlockKKT:
         return D, L, B, Gg
 
     def factor(self, ops, w, diag):
-        """(factor, ok): ok is False when M is not positive definite."""
+        """(factor, ok): ok is False when M is not positive definite.
+
+        The factor keeps C_k⁻¹ rather than C_k: the scans of `solve` are then matrix products
+        only (a triangular solve inside a scan is ~10× slower on CPU)."""
         D, L, B, Gg = self._blocks(ops, w, diag)
         b, G = self.b, self.G
+        eye = jnp.eye(b, dtype=D.dtype)
 
         def body(carry, blk):
             E_prev, F_prev, S = carry
             Dk, Lk, Bk = blk
-            Ck = jnp.linalg.cholesky(Dk - E_prev @ E_prev.T)
-            Ek = _tri(Ck, Lk.T).T                       # L_k C_k⁻ᵀ
-            Fk = _tri(Ck, (Bk.T - F_prev @ E_prev.T).T).T
-            return (Ek, Fk, S + Fk @ Fk.T), (Ck, Ek, Fk)
+            Ci = _tri(jnp.linalg.cholesky(Dk - E_prev @ E_prev.T), eye)     # C_k⁻¹
+            Ek = Lk @ Ci.T                                                    # L_k C_k⁻ᵀ
+            Fk = (Bk.T - F_prev @ E_prev.T) @ Ci.T
+            return (Ek, Fk, S + Fk @ Fk.T), (Ci, Ek, Fk)
 
         z = jnp.zeros((b, b), D.dtype)
-        (_, _, S), (C, E, F) = jax.lax.scan(body, (z, jnp.zeros((G, b), D.dtype), jnp.zeros((G, G), D.dtype)),
-                                            (D, L, B))
+        (_, _, S), (Ci, E, F) = jax.lax.scan(body, (z, jnp.zeros((G, b), D.dtype), jnp.zeros((G, G), D.dtype)),
+                                             (D, L, B))
         Cg = jnp.linalg.cholesky(Gg - S)
-        fac = (C, E, F, Cg)
-        ok = jnp.all(jnp.isfinite(C)) & jnp.all(jnp.isfinite(Cg))
+        fac = (Ci, E, F, Cg)
+        ok = jnp.all(jnp.isfinite(Ci)) & jnp.all(jnp.isfinite(Cg))
         return fac, ok
 
     def solve(self, fac, rhs):
-        C, E, F, Cg = fac
+        Ci, E, F, Cg = fac
         K, b = self.K, self.b
         r = rhs[: K * b].reshape(K, b)
         rg = rhs[K * b:]
 
         def fwd(u_prev, blk):
-            Ck, Ek_prev, rk = blk
-            uk = _tri(Ck, rk - Ek_prev @ u_prev)
+            Cik, Ek_prev, rk = blk
+            uk = Cik @ (rk - Ek_prev @ u_prev)
             return uk, uk
 
         E_prev = jnp.concatenate([jnp.zeros_like(E[:1]), E[:-1]])
-        _, u = jax.lax.scan(fwd, jnp.zeros(b, rhs.dtype), (C, E_prev, r))
+        _, u = jax.lax.scan(fwd, jnp.zeros(b, rhs.dtype), (Ci, E_prev, r))
         ug = _tri(Cg, rg - jnp.einsum("kgb,kb->g", F, u))
         xg = _tri(Cg, ug, trans=True)
 
         def bwd(x_next, blk):
-            Ck, Ek, Fk, uk = blk
-            xk = _tri(Ck, uk - Ek.T @ x_next - Fk.T @ xg, trans=True)
+            Cik, Ek, Fk, uk = blk
+            xk = Cik.T @ (uk - Ek.T @ x_next - Fk.T @ xg)
             return xk, xk
 
-        _, x = jax.lax.scan(bwd, jnp.zeros(b, rhs.dtype), (C, E, F, u), reverse=True)
+        _, x = jax.lax.scan(bwd, jnp.zeros(b, rhs.dtype), (Ci, E, F, u), reverse=True)
         return jnp.concatenate([x.reshape(-1), xg])
