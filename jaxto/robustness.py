@@ -123,8 +123,9 @@ class Study:
     """The plans of one scenario (nominal, agnostic, robust candidates), played over ε samples."""
 
     def __init__(self, source="halt", engine="c", playback="time", robust="none", candidates=5, hold=0.5,
-                 chunk=256, devices=None, bar=True, log=lambda msg: None, planned=None):
-        """planned: (planner, params, agnostic plan) already built for `source` (skips planning them)."""
+                 chunk=256, devices=None, bar=True, log=lambda msg: None, planned=None, robot="floating"):
+        """planned: (planner, params, agnostic plan) already built for `source` (skips planning them).
+        robot: "floating" (the end-effector on slides) or "arm" (the 7-joint arm, sims.arm)."""
         if playback not in controller.PLAYBACKS:
             raise scenario.ScenarioError(f"--playback: one of {controller.PLAYBACKS} (got {playback!r})")
         if robust not in ("none", "upper", "select"):
@@ -137,7 +138,7 @@ class Study:
         self._plans = {}
         nominal = self.plan(0.0)
         log(f"planned: aware {nominal.status}, agnostic {self.agnostic.status}")
-        self.engine = Engine(simulate.scene(nominal, self.params), engine, chunk, devices, bar)
+        self.engine = Engine(simulate.scene(nominal, self.params, robot), engine, chunk, devices, bar)
 
     def plan(self, e):
         """The impact-aware plan for ẏ_est (1 + e), solved once."""
@@ -192,16 +193,14 @@ class Study:
         r0, s0 = self.engine.rollouts, self.engine.seconds
         plans = [aware, self.agnostic] + ([nominal] if aware is not nominal else [])
         outs = self.play(plans, eps, steps, self.playback, f"±{spread:.0%}")
-        sc, n = self.engine.scene, nominal.normal
-        comp = controller.compliance(np.asarray(self.params["initial"]["ee_position"]), COMPLIANCE_STIFFNESS,
-                                     sc.object_mass, n, steps)
+        comp = simulate.compliance(self.engine.scene, self.params, COMPLIANCE_STIFFNESS, steps)
         outs.insert(2, self.engine.run([comp], np.zeros(len(eps), int), 1.0 + eps, self.params, "time", "compliance"))
         limits = [FORCE_FACTOR * aware.peak_force, FORCE_FACTOR * self.agnostic.peak_force,
                   FORCE_FACTOR * nominal.peak_force, FORCE_FACTOR * nominal.peak_force]
         res = [outcome(o, lim) for o, lim in zip(outs, limits)]
         rate = (self.engine.rollouts - r0) / max(self.engine.seconds - s0, 1e-9)
         out = {"samples": int(samples), "spread": float(spread), "engine": self.engine.kind,
-               "playback": self.playback, "robust": self.robust, "rollouts_per_second": rate}
+               "robot": self.engine.scene.robot, "playback": self.playback, "robust": self.robust, "rollouts_per_second": rate}
         names = list(METHODS) + (["nominal_aware"] if len(res) == 4 else [])
         for name, o in zip(names, res):
             out[name] = summarise(o)

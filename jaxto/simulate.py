@@ -1,4 +1,5 @@
-"""The bridge from a Plan to `sims`: the scene, initial state, workspace and reference as plain arrays."""
+"""The bridge from a Plan to `sims`: the scene (floating end-effector or arm), initial state, workspace and
+reference as plain arrays."""
 from __future__ import annotations
 
 import math
@@ -8,10 +9,27 @@ import numpy as np
 from sims import controller
 from sims.scene import Scene
 
+from .scenario import ScenarioError
 
-def scene(plan, params, **kw) -> Scene:
-    return Scene(dim=len(plan.normal), object_mass=plan.mass,
-                 half_size=float(params["object"]["half_size"]), **kw)
+
+ROBOTS = ("floating", "arm")
+
+
+def scene(plan, params, robot="floating", **kw):
+    """The scene a plan is played in: the floating end-effector (sims.scene) or the 7-joint arm (sims.arm).
+
+    Both take the same references, initial states, rollouts and metrics (sims.arm's docstring), so a
+    study switches robot with this one argument.
+    """
+    if robot not in ROBOTS:
+        raise ScenarioError(f"--robot: one of {ROBOTS} (got {robot!r})")
+    kind = Scene
+    if robot == "arm":
+        from sims.arm import ArmScene
+        if len(plan.normal) != 3:
+            raise ScenarioError(f"--robot arm: needs dimension = 3 (got {len(plan.normal)})")
+        kind = ArmScene
+    return kind(dim=len(plan.normal), object_mass=plan.mass, half_size=float(params["object"]["half_size"]), **kw)
 
 
 def initial_state(sc: Scene, params, velocity_scale=1.0):
@@ -37,4 +55,12 @@ def reference(plan, sc: Scene, steps) -> controller.Reference:
     ref = controller.playback(plan.time, plan.traj["c"], plan.traj["cd"],
                               plan.traj["f"] @ n, plan.traj["fd"] @ n, plan.stiffness, n, plan.mass,
                               sc.timestep, steps, ee_mass=sc.ee_mass)
-    return ref._replace(contact_time=np.float32(plan.contact_start), speed=np.float32(-plan.traj["yd"][0] @ n))
+    ref = ref._replace(contact_time=np.float32(plan.contact_start), speed=np.float32(-plan.traj["yd"][0] @ n))
+    return sc.adapt(ref)
+
+
+def compliance(sc, params, stiffness, steps):
+    """The compliance-only reference of the task (waits at c0, K = stiffness) for the scene's robot."""
+    v = np.asarray(params["initial"]["velocity"])
+    return sc.adapt(controller.compliance(np.asarray(params["initial"]["ee_position"]), stiffness, sc.object_mass,
+                                          -v / np.linalg.norm(v), steps))

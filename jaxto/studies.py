@@ -16,14 +16,21 @@ from .planner import Planner
 
 
 class Sim:
-    """One MJX rollout function for a scene (compiled once per batch shape)."""
+    """One MJX rollout function for a scene (compiled once per batch shape), or MuJoCo's C engine one by one.
 
-    def __init__(self, plan, params):
-        self.scene = simulate.scene(plan, params)
-        self.rollout = make_rollout(self.scene)
+    robot: "floating" or "arm" (simulate.scene); engine: "mjx" or "c" (the arm's MJX step is slow on CPU).
+    """
+
+    def __init__(self, plan, params, robot="floating", engine="mjx"):
+        self.scene = simulate.scene(plan, params, robot)
+        self.engine = engine
+        self.rollout = make_rollout(self.scene) if engine == "mjx" else None
 
     def play(self, refs, params_list) -> Trace:
         states = [simulate.initial_state(self.scene, p) for p in params_list]
+        if self.engine == "c":
+            runs = [c_engine.run_one(self.scene, r, *s) for r, s in zip(refs, states)]
+            return Trace(*(np.stack(a) for a in zip(*runs)))
         out = self.rollout(controller.stack(refs), np.stack([s[0] for s in states]), np.stack([s[1] for s in states]))
         return Trace(*(np.asarray(a, np.float64) for a in out))
 
@@ -39,8 +46,7 @@ def compliance(sim: Sim, params, stiffness=(10.0, 100.0, 1000.0), duration=1.6):
     """The end-effector waits at c0 with K = 10, 100, 1000 N/m (critically damped) and no desired force."""
     sc, n = sim.scene, -np.asarray(params["initial"]["velocity"]) / np.linalg.norm(params["initial"]["velocity"])
     steps = int(round(duration / sc.timestep))
-    refs = [controller.compliance(np.asarray(params["initial"]["ee_position"]), k, sc.object_mass, n, steps)
-            for k in stiffness]
+    refs = [simulate.compliance(sc, params, k, steps) for k in stiffness]
     tr = sim.play(refs, [params] * len(refs))
     m = metrics.evaluate(tr, sc.timestep, n, sc.half_size, *simulate.workspace(params))
     summary = {"stiffness": list(stiffness), "peak_force": m["peak_force"].tolist(),

@@ -25,7 +25,13 @@ def _model(scene: Scene) -> mujoco.MjModel:
 
 
 def run_one(scene: Scene, ref: Reference, qpos0, qvel0, playback="time") -> Trace:
-    """One rollout of a Reference (no batch axis) in float64, played as `playback` (controller.PLAYBACKS)."""
+    """One rollout of a Reference (no batch axis) in float64, played as `playback` (controller.PLAYBACKS).
+
+    An arm scene (sims.arm.ArmScene) runs the arm's loop (sims.arm_rollout.run_one), same signature.
+    """
+    if scene.robot == "arm":
+        from . import arm_rollout
+        return arm_rollout.run_one(scene, ref, qpos0, qvel0, playback)
     m = _model(scene)
     d = mujoco.MjData(m)
     d.qpos[:], d.qvel[:] = qpos0, qvel0

@@ -62,12 +62,17 @@ def plan_time(clock: Clock, t):
     return clock.tau0 * clock.latched + clock.rate * (t - clock.t0 * clock.latched)
 
 
+def sampler(xp, clock: Clock, t, timestep, rows):
+    """at(a): the row of a (rows × …) at the clock's plan time, linear between rows."""
+    u = xp.clip(plan_time(clock, t) / timestep, 0.0, rows - 1.0)
+    i = xp.minimum(xp.floor(u).astype(int), rows - 2)
+    w = u - i
+    return lambda a: a[i] * (1 - w) + a[i + 1] * w
+
+
 def row_at(xp, ref: Reference, clock: Clock, t, timestep) -> Reference:
     """The reference row at the clock's plan time (linear between rows), scaled for its rate (rate 1: unscaled)."""
-    u = xp.clip(plan_time(clock, t) / timestep, 0.0, ref.fn.shape[0] - 1.0)
-    i = xp.minimum(xp.floor(u).astype(int), ref.fn.shape[0] - 2)
-    w = u - i
-    at = lambda a: a[i] * (1 - w) + a[i + 1] * w if a.ndim == 1 else a[i] * (1 - w) + a[i + 1] * w  # noqa: E731
+    at = sampler(xp, clock, t, timestep, ref.fn.shape[0])
     s = clock.rate
     return ref._replace(c=at(ref.c) + clock.offset, cd=at(ref.cd) * s, cdd=at(ref.cdd) * s**2, fn=at(ref.fn) * s**2,
                         stiffness=at(ref.stiffness) * s**2, damping=at(ref.damping) * s)
@@ -161,5 +166,5 @@ def _reference(c, cd, cdd, fn, k, b, k_free, b_free, normal) -> Reference:
 
 
 def stack(refs) -> Reference:
-    """A batch of References of one length (for vmap)."""
-    return Reference(*(np.stack(x) for x in zip(*refs)))
+    """A batch of References (or ArmReferences) of one length (for vmap)."""
+    return type(refs[0])(*(np.stack(x) for x in zip(*refs)))

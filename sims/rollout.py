@@ -38,7 +38,13 @@ def contact_normal_force(d, normal):
 
 
 def make_rollout(scene: Scene, playback="time"):
-    """A jitted function (Reference batch, qpos0 (B, nq), qvel0 (B, nv)) → Trace batch, played as `playback`."""
+    """A jitted function (Reference batch, qpos0 (B, nq), qvel0 (B, nv)) → Trace batch, played as `playback`.
+
+    An arm scene (sims.arm.ArmScene) gets the arm's rollout (sims.arm_rollout), same signature.
+    """
+    if scene.robot == "arm":
+        from . import arm_rollout
+        return arm_rollout.make_rollout(scene, playback)
     with jax.enable_x64(False):
         mx = _f32(mjx.put_model(scene.model()))
     nu, r, me, dt = scene.dim, scene.tip_radius, scene.ee_mass, scene.timestep

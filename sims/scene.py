@@ -58,6 +58,12 @@ class Scene:
     def model(self) -> mujoco.MjModel:
         return mujoco.MjModel.from_xml_string(self.xml())
 
+    robot = "floating"
+
+    def adapt(self, ref):
+        """The reference this scene's rollouts take: a Reference as it is (the arm scene adds joint rows)."""
+        return ref
+
     def initial_state(self, y0, yd0, c0, normal):
         """(qpos, qvel) with the object at y0 moving at yd0 and the tip's surface point at c0, at rest."""
         n = np.asarray(normal, np.float64)

@@ -1,5 +1,5 @@
 """`jaxto robustness FILE_OR_NAME --samples N --spread S... [--seed N] [--engine c|mjx] [--playback P]
-[--robust none|upper|select] [--json] [--out DIR] [--devices all]`.
+[--robust none|upper|select] [--robot floating|arm] [--json] [--out DIR] [--devices all]`.
 
 Plans for the scenario's (estimated) velocity and simulates true velocities ẏ_est (1 + ε), ε over
 ±S, for the impact-aware plan, the impact-agnostic plan and compliance-only. Several spreads
@@ -34,6 +34,8 @@ def add_arguments(p):
     p.add_argument("--hold", type=float, default=0.5, metavar="SECONDS", help="simulated time after the plan")
     p.add_argument("--chunk", type=int, default=0, metavar="B", help="MJX rollouts per batch (default 4096 GPU, 64 CPU)")
     p.add_argument("--devices", choices=("one", "all"), default="one", help="MJX: shard each batch over all devices")
+    p.add_argument("--robot", choices=("floating", "arm"), default="floating",
+                   help="floating: the end-effector on slide joints; arm: the 7-joint LWR arm (IK, Cartesian impedance)")
     p.add_argument("--json", action="store_true", help="one JSON object per spread")
     p.add_argument("--out", metavar="DIR", help="write CSV and PNG figures")
 
@@ -60,7 +62,7 @@ def run(args) -> int:
     t0 = time.perf_counter()
     log = lambda msg: print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)  # noqa: E731
     study = robustness.Study(args.scenario, engine, args.playback, args.robust, args.candidates, args.hold,
-                             chunk, devices, bar=True, log=log)
+                             chunk, devices, bar=True, log=log, robot=args.robot)
     summaries, rows = [], []
     for s in args.spread:
         summary, r = study.run(args.samples, s, args.seed)

@@ -1,0 +1,124 @@
+"""Rollouts of the arm scene: batched in MJX (`make_rollout`) and one at a time in MuJoCo's C engine (`run_one`).
+
+Both engines run the same loop: every control tick (sims.arm_controller.CONTROL_PERIOD) MuJoCo's
+forward pass gives the state, the tip Jacobians, qfrc_bias, the mass matrix and the sensors; every
+other tick (100 Hz) the tool's force sensor is read and may latch contact; the playback clock,
+the reference row and the torques follow, held over the tick's physics steps. A Trace row k is
+the state at the start of step k (time k·timestep) with the contact force MuJoCo solved over that
+step; ċ is the finite difference of c. Same Trace, same metrics as the floating end-effector.
+"""
+from __future__ import annotations
+
+import functools
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import mjx
+
+from . import arm, arm_controller, c_engine, controller
+from .arm_controller import CONTROL_PERIOD, ArmReference
+from .rollout import Trace, _f32, contact_normal_force
+
+NO = arm.NQ_OBJECT
+
+
+def _ticks(scene):
+    per = int(round(CONTROL_PERIOD / scene.timestep))
+    return per, int(round(controller.SENSING_PERIOD / CONTROL_PERIOD))
+
+
+@functools.lru_cache(maxsize=8)
+def _model(scene) -> mujoco.MjModel:
+    return scene.model()
+
+
+def make_rollout(scene, playback="time"):
+    """A jitted function (ArmReference batch, qpos0 (B, nq), qvel0 (B, nv)) → Trace batch, played as `playback`."""
+    m = _model(scene)
+    with jax.enable_x64(False):
+        mx = _f32(mjx.put_model(m))
+    site, body = m.site("ft").id, m.body("tip").id
+    r, dt = scene.tip_radius, scene.timestep
+    per, every = _ticks(scene)
+
+    def one(ref: ArmReference, qpos0, qvel0):
+        n = ref.normal
+        d0 = _f32(mjx.make_data(mx)).replace(qpos=qpos0, qvel=qvel0)
+
+        def tick(carry, j):
+            d, clock = carry
+            k = j * per
+            d = mjx.forward(mx, d)
+            rot = d.site_xmat[site]
+            c = d.site_xpos[site] + r * n
+            fs = arm_controller.sensed_force(jnp, rot, d.sensordata[:3], d.sensordata[3:6], n)
+            clock = controller.latch(jnp, playback, ref, clock, k * dt, c, jnp.where(j % every == 0, fs, 0.0), dt)
+            clock = controller.sense(jnp, playback, ref, clock, k, dt, -n @ (d.qpos[:NO] - qpos0[:NO]))
+            row = arm_controller.row_at(jnp, ref, clock, k * dt, dt)
+            jacp, jacr = mjx.jac(mx, d, d.site_xpos[site], body)
+            tau = arm_controller.torque(jnp, row, c, jacp[NO:].T, jacr[NO:].T, rot[:, 2], d.qpos[NO:], d.qvel[NO:],
+                                        d.qfrc_bias[NO:], mjx.full_m(mx, d)[NO:, NO:], clock.latched)
+            d = d.replace(ctrl=tau.astype(jnp.float32))
+
+            def physics(d, _):
+                y, yd = d.qpos[:NO], d.qvel[:NO]
+                d = mjx.step(mx, d)
+                return d, (y, yd, d.site_xpos[site] + r * n, contact_normal_force(d, n))
+
+            d, rows = jax.lax.scan(physics, d, None, length=per)
+            return (d, _f32(clock)), rows
+
+        steps = ref.fn.shape[0]
+        clock0 = _f32(controller.start_clock(jnp, 3))
+        _, (y, yd, c, f) = jax.lax.scan(tick, (d0, clock0), jnp.arange(-(-steps // per)))
+        y, yd, c, f = (a.reshape(-1, *a.shape[2:])[:steps] for a in (y, yd, c, f))
+        return Trace(y, yd, c, jnp.gradient(c, dt, axis=0), f)
+
+    batched = jax.jit(jax.vmap(one))
+
+    def rollout(refs: ArmReference, qpos0, qvel0) -> Trace:
+        with jax.enable_x64(False):
+            return batched(jax.tree.map(lambda a: jnp.asarray(a, jnp.float32), refs),
+                           jnp.asarray(qpos0, jnp.float32), jnp.asarray(qvel0, jnp.float32))
+
+    return rollout
+
+
+def run_one(scene, ref: ArmReference, qpos0, qvel0, playback="time", record=None) -> Trace:
+    """One rollout in float64. record: a dict that receives the sensed force and tick times (for checks)."""
+    m = _model(scene)
+    d = mujoco.MjData(m)
+    d.qpos[:], d.qvel[:] = qpos0, qvel0
+    site, r, dt = m.site("ft").id, scene.tip_radius, scene.timestep
+    per, every = _ticks(scene)
+    n = np.asarray(ref.normal, np.float64)
+    ref = ref._replace(normal=n)
+    steps = len(ref.fn)
+    y, yd, c = (np.zeros((steps, NO)) for _ in range(3))
+    force = np.zeros(steps)
+    jacp, jacr, M = np.zeros((3, m.nv)), np.zeros((3, m.nv)), np.zeros((m.nv, m.nv))
+    clock = controller.start_clock(np, 3)
+    y_start = np.array(d.qpos[:NO])
+    sensed = []
+    for k in range(steps):
+        if k % per == 0:
+            mujoco.mj_forward(m, d)
+            rot, tip = d.site_xmat[site].reshape(3, 3), d.site_xpos[site] + r * n
+            if (k // per) % every == 0:
+                fs = arm_controller.sensed_force(np, rot, d.sensordata[:3], d.sensordata[3:6], n)
+                sensed.append((k * dt, fs, c_engine.contact_normal_force(d, n)))
+                clock = controller.latch(np, playback, ref, clock, k * dt, tip, fs, dt)
+            clock = controller.sense(np, playback, ref, clock, k, dt, -n @ (d.qpos[:NO] - y_start))
+            row = arm_controller.row_at(np, ref, clock, k * dt, dt)
+            mujoco.mj_jacSite(m, d, jacp, jacr, site)
+            mujoco.mj_fullM(m, d, M)
+            d.ctrl[:] = arm_controller.torque(np, row, tip, jacp[:, NO:], jacr[:, NO:], rot[:, 2], d.qpos[NO:],
+                                              d.qvel[NO:], d.qfrc_bias[NO:], M[NO:, NO:], clock.latched)
+        y[k], yd[k] = d.qpos[:NO], d.qvel[:NO]
+        mujoco.mj_step(m, d)
+        c[k], force[k] = d.site_xpos[site] + r * n, c_engine.contact_normal_force(d, n)
+    if record is not None:
+        record["sensed"] = np.array(sensed)
+    return Trace(y, yd, c, np.gradient(c, dt, axis=0), force)
