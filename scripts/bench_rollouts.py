@@ -1,12 +1,13 @@
 """MJX rollouts per second against MuJoCo's C engine, same scene and closed-loop controller.
 
-    python scripts/bench_rollouts.py [--sizes 1024 4096 16384] [--steps 2000] [--playback time] [--json]
+    python scripts/bench_rollouts.py [--sizes 1024 4096 16384] [--steps 2000] [--playback time] [--robot floating|arm] [--json]
 
 MJX: one jitted vmap of `lax.scan` over `mjx.step` with the impedance controller in the scan,
 timed after a compile call. C engine: `sims.c_engine.run_one` (the same controller, a Python
 loop per step) on one thread, and on all cores with a process pool. `mujoco.rollout` cannot run
 a feedback controller; it is timed open loop on the controls recorded from a closed-loop C run,
-as an upper bound for the C engine. Default sizes: 1024 4096 16384 on GPU, 64 on CPU.
+as an upper bound for the C engine (floating end-effector only). Default sizes: 1024 4096 16384 on GPU,
+64 on CPU. --robot arm times the 7-joint arm (sims.arm: IK reference, 200 Hz Cartesian impedance) instead.
 """
 from __future__ import annotations
 
@@ -24,8 +25,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 _WORK = {}
 
 
-def setup(steps):
-    """The halt plan's Reference (planned on the CPU), its scene and initial state."""
+def setup(steps, robot="floating"):
+    """The halt plan's Reference (planned on the CPU), its scene and initial state, for the robot."""
     import jax
     jax.config.update("jax_enable_x64", True)
     from jaxto import simulate
@@ -33,7 +34,7 @@ def setup(steps):
     with jax.default_device(jax.devices("cpu")[0]):
         planner, params = Planner.from_scenario("halt")
         plan = planner.solve(params)
-    sc = simulate.scene(plan, params)
+    sc = simulate.scene(plan, params, robot)
     return sc, simulate.reference(plan, sc, steps), simulate.initial_state(sc, params)
 
 
@@ -123,9 +124,10 @@ def main(argv=None):
     p.add_argument("--playback", default="time", choices=("time", "trigger", "progress"))
     p.add_argument("--c-rollouts", type=int, default=32, help="closed-loop C rollouts timed per setting")
     p.add_argument("--workers", type=int, default=os.cpu_count(), help="processes for the pooled C engine")
+    p.add_argument("--robot", default="floating", choices=("floating", "arm"))
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
-    sc, ref, state = setup(a.steps)
+    sc, ref, state = setup(a.steps, a.robot)
     rows = []
 
     def add(engine, size, seconds, compile_s=None):
@@ -140,15 +142,17 @@ def main(argv=None):
     if a.workers > 1:
         n = max(a.c_rollouts, 4 * a.workers)
         add(f"c, {a.workers} processes (closed loop)", n, bench_c(sc, ref, state, n, a.workers, a.playback))
-    n = max(a.c_rollouts, 8 * a.workers)
-    add(f"mujoco.rollout, {a.workers} threads (open loop, recorded controls)", n,
-        bench_open_loop(sc, ref, state, n, a.workers))
+    if a.robot == "floating":
+        n = max(a.c_rollouts, 8 * a.workers)
+        add(f"mujoco.rollout, {a.workers} threads (open loop, recorded controls)", n,
+            bench_open_loop(sc, ref, state, n, a.workers))
     meta = {"device": str(jax.devices()[0]), "jax": jax.__version__, "cpu_count": os.cpu_count(),
-            "playback": a.playback}
+            "playback": a.playback, "robot": a.robot}
     if a.json:
         print(json.dumps({**meta, "results": rows}))
     else:
-        print(f"{meta['device']}, jax {meta['jax']}, {meta['cpu_count']} CPUs, {a.steps} steps, playback {a.playback}")
+        print(f"{meta['device']}, jax {meta['jax']}, {meta['cpu_count']} CPUs, {a.steps} steps, playback {a.playback}, "
+              f"robot {a.robot}")
         print(f"{'engine':58s} {'rollouts':>8s} {'rollouts/s':>11s} {'M steps/s':>10s} {'compile s':>9s}")
         for r in rows:
             cs = "" if r["compile_seconds"] is None else f"{r['compile_seconds']:.1f}"
