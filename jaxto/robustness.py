@@ -20,7 +20,7 @@ import numpy as np
 
 from sims import c_engine, controller, metrics
 
-from . import scenario, simulate
+from . import scenario, sharding, simulate
 from .planner import Planner
 
 METHODS = ("aware", "agnostic", "compliance")
@@ -54,13 +54,26 @@ def with_speed(params, factor):
     return scenario.set_path(params, "initial.velocity", np.asarray(params["initial"]["velocity"]) * factor)
 
 
+def engine_mesh(kind, devices):
+    """The mesh the rollout batches are sharded over; more than one device needs MJX."""
+    if kind not in ("c", "mjx"):
+        raise scenario.ScenarioError(f"--engine: 'c' or 'mjx' (got {kind!r})")
+    mesh = sharding.mesh(devices)
+    if kind == "c" and mesh.devices.size > 1:
+        raise scenario.ScenarioError(f"--devices {devices}: sharding applies to MJX batches (--engine mjx); "
+                                     "the C engine runs on the host, one rollout at a time")
+    return mesh
+
+
 class Engine:
-    """Batched rollouts → per-rollout metrics, in MuJoCo's C engine or MJX (chunked, with a progress bar)."""
+    """Batched rollouts → per-rollout metrics, in MuJoCo's C engine or MJX (chunked, with a progress bar).
+
+    devices: a ``--devices`` value ("all", a count; None: one); each MJX chunk is sharded over them."""
 
     def __init__(self, scene, kind="c", chunk=256, devices=None, bar=True):
-        if kind not in ("c", "mjx"):
-            raise scenario.ScenarioError(f"--engine: 'c' or 'mjx' (got {kind!r})")
-        self.scene, self.kind, self.chunk, self.devices, self.bar = scene, kind, chunk, devices, bar
+        self.mesh = engine_mesh(kind, devices)
+        self.scene, self.kind, self.chunk, self.bar = scene, kind, sharding.padded(chunk, self.mesh), bar
+        self.devices = sharding.names(self.mesh) if kind == "mjx" else []
         self._rollouts = {}
         self.rollouts, self.seconds = 0, 0.0
 
@@ -91,15 +104,12 @@ class Engine:
 
         from sims.rollout import make_rollout
         if playback not in self._rollouts:
-            self._rollouts[playback] = make_rollout(self.scene, playback)
+            shard = lambda one: sharding.spmd(jax.vmap(one), self.mesh)   # noqa: E731
+            self._rollouts[playback] = make_rollout(self.scene, playback, shard)
         pad = np.concatenate([idx, np.full(self.chunk - len(idx), idx[-1])])   # one shape: one compilation
         batch = controller.stack([refs[i] for i in which[pad]])
-        q, v = q0[pad], v0[pad]
-        if self.devices:
-            from jax.sharding import Mesh, NamedSharding, PartitionSpec
-            sh = NamedSharding(Mesh(np.array(self.devices), ("b",)), PartitionSpec("b"))
-            batch, q, v = jax.device_put((batch, q, v), sh)
-        tr = self._rollouts[playback](batch, q, v)
+        f32 = jax.tree.map(lambda a: np.asarray(a, np.float32), (batch, q0[pad], v0[pad]))   # MJX's dtype
+        tr = sharding.run(self._rollouts[playback], self.mesh, *f32)
         return type(tr)(*(np.asarray(x, np.float64)[:len(idx)] for x in tr))
 
 
@@ -129,6 +139,7 @@ class Study:
             raise scenario.ScenarioError(f"--playback: one of {controller.PLAYBACKS} (got {playback!r})")
         if robust not in ("none", "upper", "select"):
             raise scenario.ScenarioError(f"--robust: 'none', 'upper' or 'select' (got {robust!r})")
+        engine_mesh(engine, devices)                        # bad --engine / --devices before planning
         if planned is None:
             ag_planner, ag_params = agnostic_planner(source)
             planned = (*Planner.from_scenario(source), ag_planner.solve(ag_params))
@@ -201,7 +212,8 @@ class Study:
         res = [outcome(o, lim) for o, lim in zip(outs, limits)]
         rate = (self.engine.rollouts - r0) / max(self.engine.seconds - s0, 1e-9)
         out = {"samples": int(samples), "spread": float(spread), "engine": self.engine.kind,
-               "playback": self.playback, "robust": self.robust, "rollouts_per_second": rate}
+               "playback": self.playback, "robust": self.robust, "rollouts_per_second": rate,
+               "devices": self.engine.devices}
         names = list(METHODS) + (["nominal_aware"] if len(res) == 4 else [])
         for name, o in zip(names, res):
             out[name] = summarise(o)

@@ -6,8 +6,9 @@ import time
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.sharding import NamedSharding, PartitionSpec
 
-from . import scenario
+from . import scenario, sharding
 from .jit_planner import JitPlanner
 
 
@@ -26,12 +27,18 @@ def parse_values(spec: str) -> np.ndarray:
 
 
 class Sweep:
-    """The planner of a structure mapped over one dotted parameter key, compiled once (AOT)."""
+    """The planner of a structure mapped over one dotted parameter key, compiled once (AOT).
 
-    def __init__(self, planner: JitPlanner, params, key: str):
+    devices: a ``--devices`` value ("all", or a count; None: one device); the batch is sharded
+    over them (`jaxto.sharding`), padded to a multiple of their number."""
+
+    def __init__(self, planner: JitPlanner, params, key: str, devices=None):
         scenario.get_path(params, key)                      # names the key, or suggests one
         self.planner, self.params, self.key = planner, params, key
-        self._fn = jax.jit(jax.vmap(lambda v: planner.solve(scenario.set_path(params, key, v))))
+        self.mesh = sharding.mesh(devices)
+        self.devices = sharding.names(self.mesh)
+        one = lambda v: planner.solve(scenario.set_path(params, key, v))   # noqa: E731
+        self._fn = jax.jit(sharding.spmd(jax.vmap(one), self.mesh))
         self._compiled = {}
 
     def check(self, values):
@@ -40,23 +47,26 @@ class Sweep:
 
     def compile(self, n: int) -> float:
         """Compile for a batch of n (seconds; the persistent cache makes a second process fast)."""
+        n = sharding.padded(n, self.mesh)
         if n not in self._compiled:
             t0 = time.perf_counter()
-            self._compiled[n] = self._fn.lower(jnp.zeros(n)).compile()
+            arg = jax.ShapeDtypeStruct((n,), jnp.float64, sharding=NamedSharding(self.mesh, PartitionSpec(sharding.AXIS)))
+            self._compiled[n] = self._fn.lower(arg).compile()
             return time.perf_counter() - t0
         return 0.0
 
     def __call__(self, values):
-        """(Solution batch, seconds of the warm batch)."""
-        values = jnp.asarray(values, dtype=jnp.float64)
-        self.compile(values.shape[0])
+        """(Solution batch as host arrays in the order of `values`, seconds of the warm batch)."""
+        values = np.asarray(values, dtype=np.float64)
+        self.compile(len(values))
+        fn = self._compiled[sharding.padded(len(values), self.mesh)]
         t0 = time.perf_counter()
-        sol = jax.block_until_ready(self._compiled[values.shape[0]](values))
+        sol = jax.block_until_ready(sharding.run(fn, self.mesh, values))
         return sol, time.perf_counter() - t0
 
 
-def summary(structure, values, sol, seconds, compile_seconds) -> dict:
-    """The JSON object of `jaxto sweep`."""
+def summary(structure, values, sol, seconds, compile_seconds, devices) -> dict:
+    """The JSON object of `jaxto sweep` (devices: those the batch was sharded over)."""
     alpha = np.asarray(sol.alpha)
     return {"values": [float(v) for v in values], "status": sol.status_names,
             "objective": np.asarray(sol.objective).tolist(),
@@ -65,7 +75,7 @@ def summary(structure, values, sol, seconds, compile_seconds) -> dict:
             "peak_force": np.asarray(sol.peak_force).tolist(),
             "iterations": np.asarray(sol.iterations).tolist(),
             "seconds": seconds, "compile_seconds": compile_seconds,
-            "devices": [str(d) for d in jax.devices()]}
+            "devices": devices}
 
 
 def plot(result: dict, key: str, path: str):

@@ -37,8 +37,10 @@ def contact_normal_force(d, normal):
     return d._impl.efc_force[con.efc_address[0]] * (con.frame[0, 0] @ normal)
 
 
-def make_rollout(scene: Scene, playback="time"):
-    """A jitted function (Reference batch, qpos0 (B, nq), qvel0 (B, nv)) → Trace batch, played as `playback`."""
+def make_rollout(scene: Scene, playback="time", batch=jax.vmap):
+    """A jitted function (Reference batch, qpos0 (B, nq), qvel0 (B, nv)) → Trace batch, played as `playback`.
+
+    batch maps the one-rollout function over the batch: `jax.vmap`, or a map sharded over devices."""
     with jax.enable_x64(False):
         mx = _f32(mjx.put_model(scene.model()))
     nu, r, me, dt = scene.dim, scene.tip_radius, scene.ee_mass, scene.timestep
@@ -61,7 +63,7 @@ def make_rollout(scene: Scene, playback="time"):
         _, rows = jax.lax.scan(step, (d0, clock0), jnp.arange(ref.fn.shape[0]))
         return Trace(*rows)
 
-    batched = jax.jit(jax.vmap(one))
+    batched = jax.jit(batch(one))
 
     def rollout(refs: Reference, qpos0, qvel0) -> Trace:
         with jax.enable_x64(False):          # MJX in float32, whatever the planner enabled

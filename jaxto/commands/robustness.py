@@ -1,5 +1,5 @@
 """`jaxto robustness FILE_OR_NAME --samples N --spread S... [--seed N] [--engine c|mjx] [--playback P]
-[--robust none|upper|select] [--json] [--out DIR] [--devices all]`.
+[--robust none|upper|select] [--json] [--out DIR] [--devices N|all]`.
 
 Plans for the scenario's (estimated) velocity and simulates true velocities ẏ_est (1 + ε), ε over
 ±S, for the impact-aware plan, the impact-agnostic plan and compliance-only. Several spreads
@@ -24,7 +24,8 @@ def add_arguments(p):
     p.add_argument("--spread", type=float, nargs="+", default=[0.05], metavar="S",
                    help="true speed = estimate × (1 + ε), ε over ±S (e.g. 0.05); several values: a sweep")
     p.add_argument("--seed", type=int, help="seeded uniform ε instead of an even grid")
-    p.add_argument("--engine", choices=("c", "mjx"), help="MuJoCo's C engine or MJX (default: mjx on GPU, c on CPU)")
+    p.add_argument("--engine", choices=("c", "mjx"),
+                   help="MuJoCo's C engine or MJX (default: mjx on GPU or with several --devices, c otherwise)")
     p.add_argument("--playback", choices=PLAYBACKS, default="time",
                    help="time: the plan's clock; trigger: contact stage from the measured contact; "
                         "progress: the plan indexed by the object's measured progress (see README)")
@@ -33,7 +34,8 @@ def add_arguments(p):
     p.add_argument("--candidates", type=int, default=5, metavar="K", help="--robust select: plans over the spread")
     p.add_argument("--hold", type=float, default=0.5, metavar="SECONDS", help="simulated time after the plan")
     p.add_argument("--chunk", type=int, default=0, metavar="B", help="MJX rollouts per batch (default 4096 GPU, 64 CPU)")
-    p.add_argument("--devices", choices=("one", "all"), default="one", help="MJX: shard each batch over all devices")
+    p.add_argument("--devices", metavar="N|all", help="MJX: shard each batch over N devices or all (default 1); "
+                   "several hosts: see README, Scale-out")
     p.add_argument("--json", action="store_true", help="one JSON object per spread")
     p.add_argument("--out", metavar="DIR", help="write CSV and PNG figures")
 
@@ -43,8 +45,9 @@ def run(args) -> int:
 
     import jax
 
-    from .. import robustness
+    from .. import robustness, sharding
 
+    sharding.initialize()
     if args.out and os.path.exists(args.out) and not os.path.isdir(args.out):
         raise ScenarioError(f"--out {args.out}: exists and is not a folder")
     if args.candidates < 2:
@@ -52,25 +55,21 @@ def run(args) -> int:
     for s in args.spread:
         robustness.epsilons(args.samples, s)                      # validate before planning
     gpu = jax.default_backend() != "cpu"
-    engine = args.engine or ("mjx" if gpu else "c")
-    devices = jax.devices() if args.devices == "all" else None
+    engine = args.engine or ("mjx" if gpu or sharding.count(args.devices) > 1 else "c")
     chunk = args.chunk or (4096 if gpu else 64)
-    if devices:
-        chunk = -(-chunk // len(devices)) * len(devices)
     t0 = time.perf_counter()
     log = lambda msg: print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)  # noqa: E731
     study = robustness.Study(args.scenario, engine, args.playback, args.robust, args.candidates, args.hold,
-                             chunk, devices, bar=True, log=log)
+                             chunk, args.devices, bar=True, log=log)
+    lead = jax.process_index() == 0                               # several hosts: the first one reports
     summaries, rows = [], []
     for s in args.spread:
         summary, r = study.run(args.samples, s, args.seed)
         summaries.append(summary)
         rows.append(r)
-        if args.json:
-            print(json.dumps(summary), flush=True)
-        else:
-            print(human(summary), flush=True)
-    if args.out:
+        if lead:
+            print(json.dumps(summary) if args.json else human(summary), flush=True)
+    if args.out and lead:
         from ..robustness_report import write_all
         write_all(args.out, summaries, rows)
         log(f"wrote {args.out}/rollouts.csv, spreads.csv, summary.json, epsilon.png" + (", spread.png" if len(rows) > 1 else ""))
@@ -80,7 +79,8 @@ def run(args) -> int:
 
 def human(s) -> str:
     head = (f"±{s['spread']:.1%}, {s['samples']} samples, {s['engine']} engine, playback {s['playback']}, "
-            f"robust {s['robust']}: {s['rollouts_per_second']:.1f} rollouts/s")
+            f"robust {s['robust']}: {s['rollouts_per_second']:.1f} rollouts/s"
+            + (f" on {len(s['devices'])} device(s)" if s["devices"] else ""))
     lines = [head]
     for m in ("aware", "agnostic", "compliance", "nominal_aware"):
         if m in s:

@@ -1,0 +1,124 @@
+"""Batches sharded over devices (`jaxto.sharding`): 4 forced CPU devices give the results of one.
+
+XLA_FLAGS must be set before JAX starts, and the suite's JAX already has, so the 4-device case
+runs this file as a script in one subprocess (`child`): a 16-task sweep and a small MJX batch of
+the robustness engine, each on 1 and on 4 devices, written to a JSON file the test compares.
+"""
+import json
+import os
+import subprocess
+import sys
+
+import jax
+import numpy as np
+import pytest
+
+from jaxto import cli, scenario, sharding
+
+SWEEP_KEY, SWEEP_VALUES = "initial.velocity.1", np.linspace(0.5, 0.8, 16)
+ROLLOUTS = 6                                                      # not a multiple of 4: padded to 8
+
+
+def small_task():
+    """`halt` with the fewest knots that still give a plan (4 free, 6 in contact): the cheapest compile."""
+    raw = scenario.read("halt")
+    raw["phase"] = [{"mode": "free", "knots": 4}, {"mode": "contact", "stage": -1, "knots": 6}]
+    return scenario.parse(raw)
+
+
+def child(path):
+    """In a process with 4 CPU devices: sweep and MJX rollouts on 1 and on 4 devices → JSON at path."""
+    jax.config.update("jax_enable_x64", True)
+    from jaxto import robustness
+    from jaxto.jit_planner import JitPlanner
+    from jaxto.sweep import Sweep, summary
+    from sims import controller
+    from sims.scene import Scene
+
+    structure, params = small_task()
+    planner = JitPlanner(structure, params)
+    _, halt = scenario.load("halt")
+    sc = Scene(dim=3, object_mass=20.0, half_size=0.1)
+    n = np.array([0.0, -1.0, 0.0])
+    refs = [controller.compliance(halt["initial"]["ee_position"], k, sc.object_mass, n, 1600) for k in (10.0, 100.0)]
+    scales = 1.0 + np.linspace(-0.1, 0.2, ROLLOUTS)
+    out = {"available": len(jax.devices())}
+    for d in (1, 4):
+        sweep = Sweep(planner, params, SWEEP_KEY, devices=d)
+        sol, seconds = sweep(SWEEP_VALUES)
+        engine = robustness.Engine(sc, "mjx", chunk=ROLLOUTS, devices=d, bar=False)
+        m = engine.run(refs, np.arange(ROLLOUTS) % 2, scales, halt, "time")
+        out[d] = {"sweep": {**summary(structure, SWEEP_VALUES, sol, seconds, 0.0, sweep.devices),
+                            "x": np.asarray(sol.x).tolist()},
+                  "rollouts": {k: np.asarray(v, float).tolist() for k, v in m.items()},
+                  "engine_devices": engine.devices, "chunk": engine.chunk}
+    try:
+        robustness.Engine(sc, "c", devices=2)
+    except scenario.ScenarioError as e:
+        out["c_engine_error"] = str(e)
+    with open(path, "w") as f:
+        json.dump(out, f)
+
+
+@pytest.fixture(scope="module")
+def four(tmp_path_factory):
+    path = tmp_path_factory.mktemp("sharding") / "out.json"
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=4", "JAXTO_CACHE_DIR": "off",
+           "JAX_PLATFORMS": "cpu", "PYTHONPATH": os.pathsep.join([os.getcwd(), os.environ.get("PYTHONPATH", "")])}
+    r = subprocess.run([sys.executable, __file__, str(path)], capture_output=True, text=True, timeout=900, env=env)
+    assert r.returncode == 0, r.stderr[-3000:]
+    out = json.loads(path.read_text())
+    return out, out["1"], out["4"]
+
+
+def test_a_16_task_sweep_on_4_devices_equals_one_device(four):
+    out, one, many = four
+    assert out["available"] == 4
+    assert len(one["sweep"]["devices"]) == 1 and len(many["sweep"]["devices"]) == 4
+    assert len(set(many["sweep"]["devices"])) == 4
+    a, b = one["sweep"], many["sweep"]
+    assert a["status"] == b["status"] == ["converged"] * 16
+    assert len(set(np.round(a["objective"], 6))) == 16            # distinct tasks: order is checked
+    np.testing.assert_allclose(b["objective"], a["objective"], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(b["alpha"]["-1"], a["alpha"]["-1"], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(b["x"], a["x"], rtol=0, atol=1e-8)
+    assert b["iterations"] == a["iterations"]
+
+
+def test_a_robustness_batch_on_4_devices_equals_one_device(four):
+    out, one, many = four
+    assert one["engine_devices"] == one["sweep"]["devices"] and len(many["engine_devices"]) == 4
+    assert one["chunk"] == ROLLOUTS and many["chunk"] == 8
+    a, b = one["rollouts"], many["rollouts"]
+    assert len(a["peak_force"]) == len(b["peak_force"]) == ROLLOUTS
+    assert min(a["peak_force"][1:]) > 100.0                       # the compliance-only hits happened
+    for k in a:
+        np.testing.assert_allclose(b[k], a[k], rtol=1e-6, atol=1e-9, err_msg=k)
+    assert "--engine mjx" in out["c_engine_error"]
+
+
+def test_devices_spec_and_padding():
+    n = len(jax.devices())
+    assert sharding.count(None) == 1 and sharding.count("all") == n and sharding.count(str(n)) == n
+    for bad in ("0", str(n + 1), "two", "-1"):
+        with pytest.raises(scenario.ScenarioError, match="--devices"):
+            sharding.count(bad)
+    m = sharding.mesh("all")
+    x = np.arange(5.0)
+    grown = sharding.pad({"x": x}, sharding.padded(5, m))
+    assert grown["x"].shape[0] % n == 0 and grown["x"][-1] == 4.0
+    fn = jax.jit(sharding.spmd(lambda v: 2.0 * v + 1.0, m))
+    np.testing.assert_array_equal(sharding.run(fn, m, x), 2.0 * x + 1.0)
+
+
+@pytest.mark.parametrize("verb", [["sweep", "halt", "--param", "object.mass", "--values", "10:20:2"],
+                                  ["robustness", "halt"]])
+@pytest.mark.parametrize("bad", ["0", "99", "many"])
+def test_bad_devices_exit_2_naming_the_flag(verb, bad, capsys):
+    assert cli.main([*verb, "--devices", bad]) == 2
+    err = capsys.readouterr().err
+    assert "--devices" in err and "Traceback" not in err
+
+
+if __name__ == "__main__":
+    child(sys.argv[1])
