@@ -6,8 +6,10 @@ the robustness engine, each on 1 and on 4 devices, written to a JSON file the te
 """
 import json
 import os
+import socket
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 
 import jax
 import numpy as np
@@ -42,16 +44,18 @@ def child(path):
     n = np.array([0.0, -1.0, 0.0])
     refs = [controller.compliance(halt["initial"]["ee_position"], k, sc.object_mass, n, 1600) for k in (10.0, 100.0)]
     scales = 1.0 + np.linspace(-0.1, 0.2, ROLLOUTS)
+    sweeps = {d: Sweep(planner, params, SWEEP_KEY, devices=d) for d in (1, 4)}
+    engines = {d: robustness.Engine(sc, "mjx", chunk=ROLLOUTS, devices=d, bar=False) for d in (1, 4)}
+    play = lambda e: e.run(refs, np.arange(ROLLOUTS) % 2, scales, halt, "time")   # noqa: E731
+    with ThreadPoolExecutor(2) as pool:                           # XLA compiles the two meshes' programs at once
+        solved = dict(zip(sweeps, pool.map(lambda s: s(SWEEP_VALUES), sweeps.values())))
+        played = dict(zip(engines, pool.map(play, engines.values())))
     out = {"available": len(jax.devices())}
-    for d in (1, 4):
-        sweep = Sweep(planner, params, SWEEP_KEY, devices=d)
-        sol, seconds = sweep(SWEEP_VALUES)
-        engine = robustness.Engine(sc, "mjx", chunk=ROLLOUTS, devices=d, bar=False)
-        m = engine.run(refs, np.arange(ROLLOUTS) % 2, scales, halt, "time")
-        out[d] = {"sweep": {**summary(structure, SWEEP_VALUES, sol, seconds, 0.0, sweep.devices),
+    for d, (sol, seconds) in solved.items():
+        out[d] = {"sweep": {**summary(structure, SWEEP_VALUES, sol, seconds, 0.0, sweeps[d].devices),
                             "x": np.asarray(sol.x).tolist()},
-                  "rollouts": {k: np.asarray(v, float).tolist() for k, v in m.items()},
-                  "engine_devices": engine.devices, "chunk": engine.chunk}
+                  "rollouts": {k: np.asarray(v, float).tolist() for k, v in played[d].items()},
+                  "engine_devices": engines[d].devices, "chunk": engines[d].chunk}
     try:
         robustness.Engine(sc, "c", devices=2)
     except scenario.ScenarioError as e:
@@ -120,5 +124,46 @@ def test_bad_devices_exit_2_naming_the_flag(verb, bad, capsys):
     assert "--devices" in err and "Traceback" not in err
 
 
+def host(path):
+    """One of two processes (jax.distributed from the environment, 2 CPU devices each): a batch of 7 on 4."""
+    sharding.initialize()
+    m = sharding.mesh("all")
+    out = sharding.run(jax.jit(sharding.spmd(lambda v: v ** 2 + jax.lax.axis_index(sharding.AXIS), m)), m,
+                       np.arange(7.0))
+    with open(f"{path}.{jax.process_index()}", "w") as f:
+        json.dump({"processes": jax.process_count(), "devices": sharding.names(m), "out": out.tolist()}, f)
+
+
+def test_two_processes_shard_one_batch_and_both_gather_it_in_order(tmp_path):
+    with socket.socket() as s:
+        s.bind(("localhost", 0))
+        port = s.getsockname()[1]
+    path = tmp_path / "host"
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "JAX_PLATFORMS": "cpu",
+           "JAX_COORDINATOR_ADDRESS": f"localhost:{port}", "JAXTO_NUM_PROCESSES": "2",
+           "PYTHONPATH": os.pathsep.join([os.getcwd(), os.environ.get("PYTHONPATH", "")])}
+    procs = [subprocess.Popen([sys.executable, __file__, "--host", str(path)], env={**env, "JAXTO_PROCESS_ID": str(i)},
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for i in range(2)]
+    for p in procs:
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err[-3000:]
+    for i in range(2):
+        r = json.loads((tmp_path / f"host.{i}").read_text())
+        assert r["processes"] == 2 and len(set(r["devices"])) == 4
+        # rows 0-1 on device 0, 2-3 on 1, 4-5 on 2, 6 (and the padding) on 3: v² + the device's index
+        assert r["out"] == [k * k + k // 2 for k in range(7)]
+
+
+def test_bad_distributed_environment_names_the_variable(monkeypatch):
+    monkeypatch.setenv("JAX_COORDINATOR_ADDRESS", "localhost:1")
+    monkeypatch.setenv("JAXTO_NUM_PROCESSES", "two")
+    with pytest.raises(scenario.ScenarioError, match="JAXTO_NUM_PROCESSES"):
+        sharding.initialize()
+    monkeypatch.setenv("JAXTO_NUM_PROCESSES", "2")
+    monkeypatch.setenv("JAXTO_PROCESS_ID", "2")
+    with pytest.raises(scenario.ScenarioError, match="JAXTO_PROCESS_ID"):
+        sharding.initialize()
+
+
 if __name__ == "__main__":
-    child(sys.argv[1])
+    host(sys.argv[2]) if sys.argv[1] == "--host" else child(sys.argv[1])
