@@ -47,10 +47,14 @@ def initialize():
 
 
 def count(spec) -> int:
-    """The device count that a ``--devices`` value names: "all", or an integer from 1 to the devices available."""
+    """The device count that a ``--devices`` value names: "all", or an integer from 1 to the devices available.
+
+    Several processes take "all" (or its number): every process must own part of the mesh."""
     available = len(jax.devices())
-    if spec is None or spec == "all":
-        return available if spec == "all" else 1
+    if spec is None:
+        return 1 if jax.process_count() == 1 else available
+    if spec == "all":
+        return available
     try:
         n = int(spec)
     except (TypeError, ValueError):
@@ -58,11 +62,13 @@ def count(spec) -> int:
     if not 1 <= n <= available:
         raise ScenarioError(f"--devices {spec}: {available} device(s) available "
                             f"({jax.devices()[0].platform}); give 1 to {available} or 'all'")
+    if jax.process_count() > 1 and n != available:
+        raise ScenarioError(f"--devices {spec}: {jax.process_count()} processes share {available} devices; give 'all'")
     return n
 
 
 def mesh(spec=None) -> Mesh:
-    """A one-axis mesh over the first `count(spec)` devices (None: one device)."""
+    """A one-axis mesh over the first `count(spec)` devices (None: one device; all of them on several hosts)."""
     return Mesh(np.array(jax.devices()[:count(spec)]), (AXIS,))
 
 

@@ -6,7 +6,7 @@ Sweep: `halt` over N initial speeds (0.45–0.85 m/s) by `jaxto.sweep.Sweep(devi
 of the second call (the first compiles), tasks/s. Robustness batch: R MJX rollouts of the `halt`
 plan over true speeds ±5 % in one chunk (`jaxto.robustness.Engine(devices=d)`), warm, rollouts/s
 and physics steps/s. Each count is checked against one device (max |Δ objective|, |Δ peak force|).
-Defaults: N = 1024, R = 4096 on a GPU; N = 16, R = 16, T = 400 on CPU (force devices there with
+Defaults: N = 1024, R = 4096 on a GPU; N = 16, R = 16 on CPU (force devices there with
 XLA_FLAGS=--xla_force_host_platform_device_count=K). Several hosts: launch it as README, Scale-out.
 Prints one JSON object.
 """
@@ -97,7 +97,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tasks", type=int)
     ap.add_argument("--rollouts", type=int)
-    ap.add_argument("--steps", type=int, help="physics steps per rollout (default: the plan and 0.5 s; 400 on CPU)")
+    ap.add_argument("--steps", type=int, help="physics steps per rollout (default: the plan and 0.5 s)")
     ap.add_argument("--counts", type=int, nargs="+", help="device counts (default 1, 2, 4, … all)")
     ap.add_argument("--only", choices=("sweep", "robustness"))
     a = ap.parse_args(argv)
@@ -111,8 +111,8 @@ def main(argv=None):
     if a.only != "robustness":
         out["sweep"] = with_speedup(bench_sweep(counts, a.tasks or (1024 if gpu else 16)), "tasks_per_second")
     if a.only != "sweep":
-        out["robustness"] = with_speedup(bench_robustness(counts, a.rollouts or (4096 if gpu else 16),
-                                                          a.steps or (None if gpu else 400)), "rollouts_per_second")
+        out["robustness"] = with_speedup(bench_robustness(counts, a.rollouts or (4096 if gpu else 16), a.steps),
+                                         "rollouts_per_second")
     if jax.process_index() == 0:
         print(json.dumps(out), flush=True)
 

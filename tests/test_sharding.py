@@ -22,7 +22,7 @@ ROLLOUTS = 6                                                      # not a multip
 
 
 def small_task():
-    """`halt` with the fewest knots that still give a plan (4 free, 6 in contact): the cheapest compile."""
+    """`halt` with few knots (4 free, 6 in contact): a quick planner build and quick solves."""
     raw = scenario.read("halt")
     raw["phase"] = [{"mode": "free", "knots": 4}, {"mode": "contact", "stage": -1, "knots": 6}]
     return scenario.parse(raw)
