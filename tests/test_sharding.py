@@ -2,14 +2,14 @@
 
 XLA_FLAGS must be set before JAX starts, and the suite's JAX already has, so the 4-device case
 runs this file as a script in one subprocess (`child`): a 16-task sweep and a small MJX batch of
-the robustness engine, each on 1 and on 4 devices, written to a JSON file the test compares.
+the robustness engine on 4 devices, written to a JSON file; the same on the suite's one device
+runs here meanwhile (two processes: the two compilations of each program overlap).
 """
 import json
 import os
 import socket
 import subprocess
 import sys
-from concurrent.futures import ThreadPoolExecutor
 
 import jax
 import numpy as np
@@ -28,9 +28,8 @@ def small_task():
     return scenario.parse(raw)
 
 
-def child(path):
-    """In a process with 4 CPU devices: sweep and MJX rollouts on 1 and on 4 devices → JSON at path."""
-    jax.config.update("jax_enable_x64", True)
+def results(count):
+    """A 16-task sweep and a 6-rollout MJX batch of the robustness engine on `count` devices of this process."""
     from jaxto import robustness
     from jaxto.jit_planner import JitPlanner
     from jaxto.sweep import Sweep, summary
@@ -38,26 +37,28 @@ def child(path):
     from sims.scene import Scene
 
     structure, params = small_task()
-    planner = JitPlanner(structure, params)
+    sweep = Sweep(JitPlanner(structure, params), params, SWEEP_KEY, devices=count)
+    sol, seconds = sweep(SWEEP_VALUES)
     _, halt = scenario.load("halt")
     sc = Scene(dim=3, object_mass=20.0, half_size=0.1)
     n = np.array([0.0, -1.0, 0.0])
     refs = [controller.compliance(halt["initial"]["ee_position"], k, sc.object_mass, n, 1600) for k in (10.0, 100.0)]
-    scales = 1.0 + np.linspace(-0.1, 0.2, ROLLOUTS)
-    sweeps = {d: Sweep(planner, params, SWEEP_KEY, devices=d) for d in (1, 4)}
-    engines = {d: robustness.Engine(sc, "mjx", chunk=ROLLOUTS, devices=d, bar=False) for d in (1, 4)}
-    play = lambda e: e.run(refs, np.arange(ROLLOUTS) % 2, scales, halt, "time")   # noqa: E731
-    with ThreadPoolExecutor(2) as pool:                           # XLA compiles the two meshes' programs at once
-        solved = dict(zip(sweeps, pool.map(lambda s: s(SWEEP_VALUES), sweeps.values())))
-        played = dict(zip(engines, pool.map(play, engines.values())))
-    out = {"available": len(jax.devices())}
-    for d, (sol, seconds) in solved.items():
-        out[d] = {"sweep": {**summary(structure, SWEEP_VALUES, sol, seconds, 0.0, sweeps[d].devices),
-                            "x": np.asarray(sol.x).tolist()},
-                  "rollouts": {k: np.asarray(v, float).tolist() for k, v in played[d].items()},
-                  "engine_devices": engines[d].devices, "chunk": engines[d].chunk}
+    engine = robustness.Engine(sc, "mjx", chunk=ROLLOUTS, devices=count, bar=False)
+    m = engine.run(refs, np.arange(ROLLOUTS) % 2, 1.0 + np.linspace(-0.1, 0.2, ROLLOUTS), halt, "time")
+    return {"sweep": {**summary(structure, SWEEP_VALUES, sol, seconds, 0.0, sweep.devices), "x": np.asarray(sol.x).tolist()},
+            "rollouts": {k: np.asarray(v, float).tolist() for k, v in m.items()},
+            "engine_devices": engine.devices, "chunk": engine.chunk}
+
+
+def child(path):
+    """In a process with 4 CPU devices: `results` on all 4, and the C engine refusing 2 → JSON at path."""
+    jax.config.update("jax_enable_x64", True)
+    from jaxto import robustness
+    from sims.scene import Scene
+
+    out = {"available": len(jax.devices()), "4": results(4)}
     try:
-        robustness.Engine(sc, "c", devices=2)
+        robustness.Engine(Scene(dim=3, object_mass=20.0, half_size=0.1), "c", devices=2)
     except scenario.ScenarioError as e:
         out["c_engine_error"] = str(e)
     with open(path, "w") as f:
@@ -66,13 +67,19 @@ def child(path):
 
 @pytest.fixture(scope="module")
 def four(tmp_path_factory):
+    """(child's JSON, one device's results here, four devices' there): the two processes run at once."""
     path = tmp_path_factory.mktemp("sharding") / "out.json"
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=4", "JAXTO_CACHE_DIR": "off",
            "JAX_PLATFORMS": "cpu", "PYTHONPATH": os.pathsep.join([os.getcwd(), os.environ.get("PYTHONPATH", "")])}
-    r = subprocess.run([sys.executable, __file__, str(path)], capture_output=True, text=True, timeout=900, env=env)
-    assert r.returncode == 0, r.stderr[-3000:]
+    proc = subprocess.Popen([sys.executable, __file__, str(path)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, env=env)
+    try:
+        one = results(1)
+    finally:
+        _, err = proc.communicate(timeout=900)
+    assert proc.returncode == 0, err[-3000:]
     out = json.loads(path.read_text())
-    return out, out["1"], out["4"]
+    return out, one, out["4"]
 
 
 def test_a_16_task_sweep_on_4_devices_equals_one_device(four):
@@ -95,7 +102,7 @@ def test_a_robustness_batch_on_4_devices_equals_one_device(four):
     assert one["chunk"] == ROLLOUTS and many["chunk"] == 8
     a, b = one["rollouts"], many["rollouts"]
     assert len(a["peak_force"]) == len(b["peak_force"]) == ROLLOUTS
-    assert min(a["peak_force"][1:]) > 100.0                       # the compliance-only hits happened
+    assert min(a["peak_force"]) > 100.0                           # the compliance-only hits happened
     for k in a:
         np.testing.assert_allclose(b[k], a[k], rtol=1e-6, atol=1e-9, err_msg=k)
     assert "--engine mjx" in out["c_engine_error"]
