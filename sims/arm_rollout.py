@@ -34,7 +34,7 @@ def _model(scene) -> mujoco.MjModel:
     return scene.model()
 
 
-def make_rollout(scene, playback="time"):
+def make_rollout(scene, playback="time", batch=jax.vmap):
     """A jitted function (ArmReference batch, qpos0 (B, nq), qvel0 (B, nv)) → Trace batch, played as `playback`."""
     m = _model(scene)
     with jax.enable_x64(False):
@@ -76,7 +76,7 @@ def make_rollout(scene, playback="time"):
         y, yd, c, f = (a.reshape(-1, *a.shape[2:])[:steps] for a in (y, yd, c, f))
         return Trace(y, yd, c, jnp.gradient(c, dt, axis=0), f)
 
-    batched = jax.jit(jax.vmap(one))
+    batched = jax.jit(batch(one))
 
     def rollout(refs: ArmReference, qpos0, qvel0) -> Trace:
         with jax.enable_x64(False):
