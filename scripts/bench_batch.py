@@ -33,6 +33,14 @@ from jaxto.sweep import Sweep  # noqa: E402
 KEY = "initial.velocity.1"
 
 
+class Progress(dict):
+    """The results, each also written to stderr as it is measured (a run cut short still tells)."""
+
+    def __setitem__(self, key, value):
+        super().__setitem__(key, value)
+        print(f"[bench_batch] {key} = {value}", file=sys.stderr, flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="halt")
@@ -47,7 +55,7 @@ def main(argv=None):
     values = np.linspace(a.lo, a.hi, a.n)
     pick = np.linspace(0, a.n - 1, k).round().astype(int)
     structure, params = scenario.load(a.scenario)
-    out = {"device": str(jax.devices()[0]), "n": a.n, "one_by_one_sample": k}
+    out = Progress(device=str(jax.devices()[0]), n=a.n, one_by_one_sample=k)
 
     jp = JitPlanner(structure, params)
     sweep = Sweep(jp, params, KEY)
