@@ -3,8 +3,8 @@
 Times run from the moment the object enters the tracking window:
 - [0, WINDOW): the tip holds still at c0; the object is tracked at 100 Hz with noise σ;
 - at WINDOW: fit y0, ẏ0, μ_r (sims.estimation), predict the object's state at
-  t_plan = WINDOW + BUDGET (the planner's time budget: the paper's 150 ms), plan from it (the
-  jitted JitPlanner) and stream the plan from t_plan at 200 Hz (sims.stream);
+  t_plan = WINDOW + BUDGET (the planner's time budget: the paper's 150 ms), plan from it (Planning:
+  the osqp Planner or the jitted JitPlanner) and stream the plan from t_plan at 200 Hz (sims.stream);
 - re-planning at HZ: at each tick t before contact, fit all samples so far, predict the state at
   the next tick t⁺ and plan from it with the end-effector starting at the current command's
   position and velocity at t⁺ (so the command stays continuous), warm-started from the previous
@@ -14,9 +14,11 @@ Times run from the moment the object enters the tracking window:
 
 Members: "aware" with a velocity-estimation error ε (the first plan is for ẏ_fit / (1 + ε), so the
 true speed is the planned one × (1 + ε), as in jaxto.robustness; re-estimates carry only their own
-noise) and "compliance" (K = COMPLIANCE_STIFFNESS at c0 throughout, critically damped). One
-vmapped planner call per tick serves every aware member (those not re-planning then pass their
-last task and solution, which converge at once), so one batch shape compiles once.
+noise) and "compliance" (K = COMPLIANCE_STIFFNESS at c0 throughout, critically damped). With the
+osqp Planner (the default, fast on CPU) each tick plans only the members that re-plan; with the
+jitted JitPlanner (qp="jax") one vmapped call per tick serves every aware member (those not
+re-planning then pass their last task and solution, which converge at once), so one batch shape
+compiles once.
 """
 from __future__ import annotations
 
@@ -33,11 +35,12 @@ from solvers.result import STATUSES, Result
 
 from . import scenario, simulate
 from .jit_planner import JitPlanner
-from .planner import to_plan
+from .planner import Planner, to_plan
 from .robustness import COMPLIANCE_STIFFNESS
 
 WINDOW, BUDGET, COMMIT = 0.2, 0.15, 0.05     # s
-MAX_ITERATIONS = 30                          # a batch waits for its slowest member
+MAX_ITERATIONS = 30                          # SQP iterations (a jitted batch waits for its slowest member)
+QPS = ("osqp", "jax")
 MIN_SPEED = 0.05                             # m/s: no plan for an object (predicted) this slow
 MU_MAX = 0.01      # the fitted μ_r is clipped to [0, MU_MAX] for planning: with μ_r = 0.02 the SQP did not
                    # converge on `halt` at 0.59 m/s (nor from a frictionless warm start) -- a prior on the cart
@@ -50,10 +53,17 @@ class Member(NamedTuple):
 
 
 class Planning:
-    """One jitted, vmapped planner call: tasks (a list of params) from the default guess or from given x."""
+    """Plan a list of tasks from the default guess or from given x: one jitted, vmapped JitPlanner call
+    (qp="jax": for GPU / vmap) or the osqp Planner task by task (qp="osqp": the fast one on CPU)."""
 
-    def __init__(self, structure, params):
-        self.structure = structure
+    def __init__(self, structure, params, qp="osqp"):
+        if qp not in QPS:
+            raise ValueError(f"qp: one of {QPS} (got {qp!r})")
+        self.structure, self.qp = structure, qp
+        self.batched = qp == "jax"
+        if qp == "osqp":
+            self.planner = Planner(structure, params, {"max_iterations": MAX_ITERATIONS})
+            return
         self.jp = JitPlanner(structure, params, {"max_iterations": MAX_ITERATIONS})
         tr = self.jp.tr
 
@@ -63,7 +73,11 @@ class Planning:
         self._solve = jax.jit(jax.vmap(one))
 
     def solve(self, tasks, x0s, fresh):
-        """(Plans, seconds of the batched call); fresh[i]: start task i from the default guess."""
+        """(Plans, seconds of the call); fresh[i]: start task i from the default guess."""
+        if not self.batched:
+            t0 = time.perf_counter()
+            plans = [self._one(p, None if f else x) for p, x, f in zip(tasks, x0s, fresh)]
+            return plans, time.perf_counter() - t0
         stacked = jax.tree.map(lambda *a: jnp.stack(a), *tasks)
         x = jnp.stack([jnp.zeros(self.jp.tr.n) if x is None else jnp.asarray(x) for x in x0s])
         t0 = time.perf_counter()
@@ -76,6 +90,16 @@ class Planning:
                          kkt_residual=float(sol.kkt_residual[i]), multipliers={})
             plans.append(to_plan(self.structure, self.jp.tr, res, p))
         return plans, seconds
+
+
+    def _one(self, p, x0):
+        """One osqp plan; from the default guess with μ_r > 0 by continuation in μ_r: the frictionless task
+        first, then the task warm-started from it (the default guess ignores friction, and from it the SQP
+        stalled at μ_r = 0.01, 0.62 m/s on `halt`, where the warm start converges in 6 iterations)."""
+        if x0 is not None or float(p["object"]["rolling_friction"]) == 0.0:
+            return self.planner.solve(p, x0)
+        base = self.planner.solve(scenario.set_path(p, "object.rolling_friction", 0.0))
+        return self.planner.solve(p, base.x if base.status == "converged" else None)
 
 
 def task(params, y, yd, c, cd, friction):
@@ -151,7 +175,7 @@ class Pipeline:
             acting = [b for b in who if b in fresh]
             if not acting:
                 return
-            order = [b for b in aware if b in tasks]
+            order = [b for b in aware if b in tasks] if self.planning.batched else acting
             got, solve_s = self.planning.solve([tasks[b] for b in order],
                                                [plans[b][-1][1].x if plans[b] else None for b in order],
                                                [fresh.get(b, not plans[b]) for b in order])

@@ -6,9 +6,9 @@ along its direction of motion u = ẏ0 / |ẏ0|, so that
     y(t) = y0 + ẏ0 τ − ½ μ_r g τ² u,   τ = min(t − t_ref, |ẏ0| / (μ_r g))  (it stops, then rests).
 
 `fit` finds y0, ẏ0 and μ_r by least squares on a window of noisy positions with optax's L-BFGS
-(jitted; samples are padded to a fixed length and masked, so a growing window during re-planning
-does not recompile) and reports r² (1 − residual / total sum of squares of the positions) and the
-rms residual. `predict` gives the fitted position and velocity at any time (the planner's
+(jitted, the whole loop one lax.while_loop stopping on the gradient norm; samples are padded to a
+fixed length and masked, so a growing window during re-planning does not recompile) and reports
+r² (1 − residual / total sum of squares of the positions) and the rms residual. `predict` gives the fitted position and velocity at any time (the planner's
 initial state). `track` samples a Trace at the sensing rate with Gaussian noise σ.
 """
 from __future__ import annotations
@@ -25,7 +25,8 @@ from .friction import GRAVITY
 SENSING_RATE = 100.0     # Hz (the paper's motion capture)
 NOISE = 1e-3             # m: default σ of a position sample
 MAX_SAMPLES = 256        # padded window length (2.56 s at 100 Hz)
-ITERATIONS = 60          # L-BFGS iterations (the problem is nearly linear: it converges in a few)
+ITERATIONS = 60          # at most this many L-BFGS iterations (the problem is nearly linear: it converges in a few)
+TOLERANCE = 1e-6         # stop once the gradient norm of the loss (mm²) is below this
 
 
 class Estimate(NamedTuple):
@@ -36,6 +37,7 @@ class Estimate(NamedTuple):
     r2: float
     rms: float             # m, rms residual of the positions
     samples: int
+    iterations: int        # L-BFGS iterations taken
 
 
 def _model(theta, tau):
@@ -49,33 +51,46 @@ def _model(theta, tau):
 
 
 @jax.jit
-def _fit(tau, pos, mask):
-    """L-BFGS on the mean squared residual (scaled to mm²); returns (theta, loss)."""
+def _fit(tau, pos, mask, theta0):
+    """L-BFGS on the mean squared residual (in mm², over θ in units of mm, cm/s and 0.01 so that its
+    Hessian is near the identity for a window of tenths of a second) from theta0, until the gradient is below TOLERANCE
+    or after ITERATIONS: (theta, loss, iterations)."""
     w = mask / jnp.maximum(jnp.sum(mask), 1.0)
-    n = jnp.sum(mask)
-    first, last = pos[0], jnp.sum(pos * (jnp.arange(pos.shape[0]) == n - 1)[:, None], 0)
-    span = jnp.maximum(jnp.sum(tau * (jnp.arange(pos.shape[0]) == n - 1)), 1e-3)
-    theta0 = jnp.concatenate([first, (last - first) / span, jnp.zeros(1)])
 
-    def loss(theta):
-        r = (_model(theta, tau) - pos) * 1e3
+    nu = (theta0.shape[0] - 1) // 2
+    scale = jnp.concatenate([jnp.full(nu, 1e-3), jnp.full(nu, 1e-2), jnp.full(1, 1e-2)])   # m, m/s, μ_r
+
+    def loss(z):
+        r = (_model(scale * z, tau) - pos) * 1e3
         return jnp.sum(w * jnp.sum(r**2, axis=-1))
 
     opt = optax.lbfgs()
     value_and_grad = optax.value_and_grad_from_state(loss)
 
-    def step(carry, _):
-        theta, state = carry
+    def step(carry):
+        theta, state, it, _ = carry
         value, grad = value_and_grad(theta, state=state)
         updates, state = opt.update(grad, state, theta, value=value, grad=grad, value_fn=loss)
-        return (optax.apply_updates(theta, updates), state), None
+        return optax.apply_updates(theta, updates), state, it + 1, optax.tree.norm(grad)
 
-    (theta, _), _ = jax.lax.scan(step, (theta0, opt.init(theta0)), None, length=ITERATIONS)
-    return theta, loss(theta)
+    def going(carry):
+        return (carry[2] < ITERATIONS) & (carry[3] > TOLERANCE)
+
+    z0 = theta0 / scale
+    z, _, it, _ = jax.lax.while_loop(going, step, (z0, opt.init(z0), 0, jnp.inf))
+    return scale * z, loss(z), it
+
+
+def _start(tau, pos, n):
+    """The default first guess: the first sample, the mean velocity over the window, no friction."""
+    return np.concatenate([pos[0], (pos[n - 1] - pos[0]) / max(tau[n - 1], 1e-3), [0.0]])
 
 
 def fit(times, positions) -> Estimate:
-    """Fit (y0, ẏ0, μ_r) to positions (T, ν) sampled at times (T,), T ≥ 4, at most MAX_SAMPLES (the latest kept)."""
+    """Fit (y0, ẏ0, μ_r) to positions (T, ν) sampled at times (T,), T ≥ 4, at most MAX_SAMPLES (the latest kept).
+
+    Always from the default first guess: warm-starting from the previous estimate of a grown window
+    took as many iterations (24 against 24: L-BFGS rebuilds its curvature either way)."""
     times, positions = np.asarray(times, np.float64), np.asarray(positions, np.float64)
     if len(times) < 4:
         raise ValueError(f"estimation needs at least 4 samples (got {len(times)})")
@@ -85,14 +100,15 @@ def fit(times, positions) -> Estimate:
     tau = np.concatenate([times - times[0], np.full(pad, times[-1] - times[0])])
     pos = np.concatenate([positions, np.repeat(positions[-1:], pad, 0)])
     mask = np.concatenate([np.ones(n), np.zeros(pad)])
+    theta0 = _start(tau, pos, n)
     with jax.enable_x64(True):
-        theta, _ = _fit(jnp.asarray(tau), jnp.asarray(pos), jnp.asarray(mask))
+        theta, _, it = _fit(jnp.asarray(tau), jnp.asarray(pos), jnp.asarray(mask), jnp.asarray(theta0))
         pred = np.asarray(_model(theta, jnp.asarray(tau[:n])))
     theta = np.asarray(theta)
     res = np.sum((positions - pred) ** 2)
     tot = np.sum((positions - positions.mean(0)) ** 2)
     return Estimate(theta[:nu], theta[nu:2 * nu], float(theta[-1]), float(times[0]),
-                    float(1.0 - res / tot) if tot > 0 else float("nan"), float(np.sqrt(res / n)), int(n))
+                    float(1.0 - res / tot) if tot > 0 else float("nan"), float(np.sqrt(res / n)), int(n), int(it))
 
 
 def predict(est: Estimate, t):
