@@ -2,7 +2,7 @@
 
 A 20 kg object enters a tracking window at a given speed and slows by rolling friction; its
 position is tracked at 100 Hz with noise σ; when the window closes its motion is fitted
-(sims.estimation), the plan is computed for its predicted state (jitted, warm) and streamed at
+(sims.estimation), the plan is computed for its predicted state (osqp Planner, warm) and streamed at
 200 Hz to the impedance controller; the contact force is recorded. The compliance-only baseline
 (K = 10 N/m, critically damped: the paper's K = 10, λ = 1) runs on the same rollout batch, from the
 same state. `--replan HZ` re-estimates and re-plans during the approach (jaxto.replanning).

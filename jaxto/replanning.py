@@ -22,12 +22,14 @@ compiles once.
 """
 from __future__ import annotations
 
+import sys
 import time
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from tqdm import tqdm
 
 from sims import controller, estimation, stream
 from sims.rollout import Trace
@@ -117,6 +119,7 @@ class Outcome(NamedTuple):
     estimates: list              # per member: the first Estimate (None for compliance)
     plans: list                  # per member: [(t_start, Plan)] in the order they took over
     latency: list                # per planning call: (fit seconds, solve seconds, members planned)
+    attempts: list               # per plan computed: (member, time it would take over, status, SQP iterations)
     refs: list                   # per member: the final Reference
 
 
@@ -138,7 +141,9 @@ class Pipeline:
         y0 = np.asarray(self.params["initial"]["position"]) - speed * (WINDOW + BUDGET) * self.u
         return self.scene.initial_state(y0, speed * self.u, self.c0, -self.u)
 
-    def run(self, members, speed, noise=estimation.NOISE, replan_hz=0.0, seed=0, log=lambda m: None) -> Outcome:
+    def run(self, members, speed, noise=estimation.NOISE, replan_hz=0.0, seed=0, log=lambda m: None,
+            bar=False) -> Outcome:
+        """Roll out the members; bar: a tqdm progress bar over the simulated time."""
         sc, dt, seg, T = self.scene, self.scene.timestep, self.segment, self.steps
         B, n, mass = len(members), -self.u, sc.object_mass
         q0, v0 = self.start_state(speed)
@@ -149,7 +154,7 @@ class Pipeline:
         aware = [b for b, m in enumerate(members) if m.kind == "aware"]
         rngs = [np.random.default_rng([seed, b]) for b in range(B)]
         samples = [([], []) for _ in range(B)]
-        estimates, plans, latency = [None] * B, [[] for _ in range(B)], []
+        estimates, plans, latency, attempts = [None] * B, [[] for _ in range(B)], [], []
         tasks, contact_at = {}, {b: np.inf for b in aware}
         replanning = {b for b in aware if members[b].replan and replan_hz > 0}
         k_window, k_plan = int(round(WINDOW / dt)), int(round((WINDOW + BUDGET) / dt))
@@ -181,12 +186,15 @@ class Pipeline:
                                                [fresh.get(b, not plans[b]) for b in order])
             latency.append((fit_s, solve_s, len(acting)))
             for b, p in zip(order, got):
+                if b in acting:
+                    attempts.append((b, t_switch, p.status, p.iterations))
                 if b in acting and (p.status == "converged" or first):
                     new = stream.stream(simulate.reference(p, sc, T, start=t_switch), dt)
                     refs[b] = stream.splice(refs[b], new, k_switch, dt)
                     plans[b].append((t_switch, p))
                     contact_at[b] = t_switch + p.contact_start
 
+        progress = tqdm(total=T, unit="step", desc="rollouts", disable=not bar, file=sys.stderr)
         while k < T:
             if k == k_window and aware:
                 plan_for(aware, k_plan, True)
@@ -201,9 +209,11 @@ class Pipeline:
             part = stepper.advance(refs, seg)
             parts.append(part)
             k += seg
+            progress.update(seg)
             for b in range(B):
                 samples[b][0].append(k * dt)
                 samples[b][1].append(part.y[b, -1] + noise * rngs[b].standard_normal(sc.dim))
+        progress.close()
         trace = Trace(*(np.concatenate([p[i] for p in parts], axis=1) for i in range(5)))
         samples = [(np.asarray(t), np.asarray(y)) for t, y in samples]
-        return Outcome(trace, (np.arange(T) + 1) * dt, samples, estimates, plans, latency, refs)
+        return Outcome(trace, (np.arange(T) + 1) * dt, samples, estimates, plans, latency, attempts, refs)

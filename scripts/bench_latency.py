@@ -1,9 +1,10 @@
 """Warm latency of the experiment's estimate + plan on this machine (target ≤ 20 ms; the paper: < 150 ms for the plan).
 
-    python scripts/bench_latency.py [SCENARIO] [--repeat N] [--json]
+    python scripts/bench_latency.py [SCENARIO] [--repeat N] [--qp osqp|jax] [--json]
 
 Times, after compilation, (a) the fit of a 0.2 s window of 100 Hz positions (sims.estimation),
-(b) the first plan from the default guess (the pipeline's jitted planner call, jaxto.replanning),
+(b) the first plan from the default guess (the pipeline's planner call, jaxto.replanning.Planning:
+the osqp Planner by default, with its continuation in μ_r; --qp jax: the jitted JitPlanner),
 (c) a re-plan 50 ms later from a moving end-effector, warm-started from the previous plan, and
 (d) the same re-plan from the default guess. Medians over N noisy windows.
 """
@@ -27,11 +28,12 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("scenario", nargs="?", default="halt")
     ap.add_argument("--repeat", type=int, default=10)
+    ap.add_argument("--qp", choices=("osqp", "jax"), default="osqp")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     structure, params = scenario.load(a.scenario)
     t0 = time.perf_counter()
-    planning = Planning(structure, params)
+    planning = Planning(structure, params, a.qp)
     v = np.asarray(params["initial"]["velocity"])
     u = v / np.linalg.norm(v)
     speed, mu = float(np.linalg.norm(v)), 0.005
@@ -65,14 +67,14 @@ def main():
             rows[key].append(sec)
             status[key].append(q.status)
     ms = {k: 1e3 * float(np.median(v)) for k, v in rows.items()}
-    out = {"scenario": a.scenario, "repeat": a.repeat, "compile_seconds": compile_s, "median_ms": ms,
+    out = {"scenario": a.scenario, "qp": a.qp, "repeat": a.repeat, "compile_seconds": compile_s, "median_ms": ms,
            "estimate_plus_plan_ms": ms["fit"] + ms["plan_guess"], "estimate_plus_replan_ms": ms["fit"] + ms["replan_warm"],
            "converged": {k: float(np.mean([s == "converged" for s in v])) for k, v in status.items()},
            "device": str(jax.devices()[0])}
     if a.json:
         print(json.dumps(out))
         return
-    print(f"{a.scenario}: compiled in {compile_s:.1f} s on {out['device']}; medians over {a.repeat}:")
+    print(f"{a.scenario} ({a.qp}): compiled in {compile_s:.1f} s on {out['device']}; medians over {a.repeat}:")
     for k, v in ms.items():
         conv = f" (converged {out['converged'][k]:.0%})" if k in out["converged"] else ""
         print(f"  {k:14s} {v:8.1f} ms{conv}")

@@ -1,7 +1,7 @@
 """`jaxto experiment FILE_OR_NAME [--speed V...] [--noise SIGMA] [--replan HZ] [--json] [--out DIR]`.
 
 The paper's robot experiment in simulation: the object is tracked at 100 Hz (noise σ), its motion
-fitted with rolling friction, the plan computed (jitted, warm) for its predicted state and
+fitted with rolling friction, the plan computed (osqp Planner, warm) for its predicted state and
 streamed at 200 Hz, against the compliance-only baseline (K = 10 N/m) on the same run. One JSON
 line per speed. `--spread S...` instead compares open loop and re-planning in batched rollouts
 over velocity-estimation errors ε in ±S.
