@@ -30,9 +30,8 @@ from solvers.nlp import ScaledNLP
 from solvers.result import STATUSES, Result
 from solvers.sqp_jax import JaxSQP
 
-from . import models, scenario
+from . import object_models, scenario
 from .phases import CONTACT, Structure
-from .transcription import FIELDS, Transcription
 
 
 class Solution(NamedTuple):
@@ -60,14 +59,14 @@ class JitPlanner:
     def __init__(self, structure: Structure, reference_params, options=None):
         """reference_params: a task of this structure (sparsity, scaling and which variables are bounded)."""
         self.structure = structure
-        self.tr = Transcription(structure)
+        self.tr = object_models.transcription(structure)
         self.options = dict(options or {})
         p = reference_params
         self.nlp = ScaledNLP(self.tr.objective, self.tr.eq, self.tr.ineq, self.tr.n, p,
                              self.tr.typical_scale(p), self.tr.initial_guess(p))
         lo, hi = self.tr.bounds(p)
         bounded = np.flatnonzero(np.isfinite(np.asarray(lo)) | np.isfinite(np.asarray(hi)))
-        self.sqp = JaxSQP(self.nlp, bounded, blocks=(structure.n_knots, len(FIELDS) * structure.dim),
+        self.sqp = JaxSQP(self.nlp, bounded, blocks=(structure.n_knots, self.tr.n_knot_vars // structure.n_knots),
                           options=self.options)
         self._contact_phase = jnp.asarray([ph.mode == CONTACT for ph in structure.phases], dtype=float)
         self._knots = jnp.asarray([ph.knots for ph in structure.phases], dtype=float)
@@ -90,7 +89,7 @@ class JitPlanner:
         params = jax.tree_util.tree_map(lambda v: jnp.where(dead, jax.lax.stop_gradient(v), v), params)
         z = self.tr.unpack(x)
         h = z["dt"][self.structure.segment_phase]
-        fn = z["f"] @ models.contact_normal(params)
+        fn = object_models.normal_force(self.tr, z, params)
         return Solution(x=x, objective=self.tr.objective(x, params), status=aux[0].astype(jnp.int32),
                         iterations=aux[1].astype(jnp.int32), constraint_violation=aux[2], kkt_residual=aux[3],
                         alpha=z["alpha"], dt=z["dt"],

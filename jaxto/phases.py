@@ -42,6 +42,7 @@ class Structure:
     method: str = "aware"
     goal_velocity: bool = True
     goal_position: bool = False
+    body: object = None           # jaxto.body.Body: the rotating object (object.model = "rigid"); None translates
 
     def __post_init__(self):
         if self.dim not in (1, 2, 3):

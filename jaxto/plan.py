@@ -9,7 +9,6 @@ import json
 import numpy as np
 
 from .phases import CONTACT, Structure
-from .transcription import FIELDS
 
 
 @dataclasses.dataclass
@@ -29,6 +28,7 @@ class Plan:
     solve_seconds: float = float("nan")
     x: np.ndarray | None = None   # the decision vector, to warm-start a neighbouring task
     info: dict = dataclasses.field(default_factory=dict)   # the solver's (e.g. "blocking" when not converged)
+    normals: np.ndarray | None = None   # (N+1, ν) push direction per knot (a rigid body's rotates); None: n
 
     # --- derived figures ------------------------------------------------------------------
     @property
@@ -37,6 +37,8 @@ class Plan:
 
     @property
     def normal_force(self) -> np.ndarray:
+        if self.normals is not None:
+            return np.sum(self.traj["f"] * self.normals, axis=-1)
         return self.traj["f"] @ self.normal
 
     @property
@@ -81,7 +83,7 @@ class Plan:
     # --- export ---------------------------------------------------------------------------
     def columns(self) -> dict:
         cols = {"time": self.time}
-        for name in FIELDS:
+        for name in self.traj:
             for j in range(self.traj[name].shape[1]):
                 cols[f"{name}_{j}"] = self.traj[name][:, j]
         cols.update(mode=self.structure.knot_mode, stage=self.structure.knot_stage,

@@ -13,10 +13,11 @@ import solvers
 from solvers.nlp import ScaledNLP
 from solvers.sqp import SQP
 
-from . import models, scenario
+from . import models, object_models, scenario
 from .phases import Structure
 from .plan import Plan
-from .transcription import FIELDS, Transcription
+from .rigid import RigidTranscription
+from .transcription import Transcription
 
 
 class Planner:
@@ -26,7 +27,7 @@ class Planner:
         options: those of the SQP, and ``qp``: "osqp" (the OSQP library, a Python-driven loop) or
         "jax" (the whole solve jitted; see `JitPlanner` for jit/vmap from user code)."""
         self.structure = structure
-        self.tr = Transcription(structure)
+        self.tr = object_models.transcription(structure)
         self.options = dict(options or {})
         self.qp = self.options.pop("qp", "osqp")
         if self.qp not in ("osqp", "jax"):
@@ -73,9 +74,9 @@ def to_plan(structure: Structure, tr: Transcription, res, params) -> Plan:
     s = structure
     t = np.concatenate([[0.0], np.cumsum(z["dt"][s.segment_phase])])
     return Plan(structure=s, status=res.status, objective=res.objective, iterations=res.iterations,
-                time=t, traj={k: z[k] for k in FIELDS}, dt=z["dt"],
+                time=t, traj={k: v for k, v in z.items() if k not in ("dt", "alpha", "beta", "s")}, dt=z["dt"],
                 alpha={st: float(a) for st, a in zip(s.stages, z["alpha"])},
-                normal=np.asarray(models.contact_normal(params)),
+                normal=np.asarray(models.contact_normal(params)), normals=_normals(tr, res, params),
                 mass=float(params["object"]["mass"]),
                 constraint_violation=res.constraint_violation, kkt_residual=res.kkt_residual,
                 x=np.asarray(res.x), info=dict(res.info))
@@ -85,3 +86,10 @@ def plan(source, options=None) -> Plan:
     """Plan a scenario file or built-in name in one call."""
     planner, params = Planner.from_scenario(source, options)
     return planner.solve(params)
+
+
+def _normals(tr, res, params):
+    """Per-knot push direction of a rigid body's plan (None when it is the fixed n)."""
+    if not isinstance(tr, RigidTranscription):
+        return None
+    return np.asarray(tr.kinematics(tr.unpack(np.asarray(res.x)), params)["normal"])

@@ -13,10 +13,11 @@ from pathlib import Path
 
 import jax.numpy as jnp
 
+from . import body
 from .phases import CONTACT, FREE, Phase, Structure
 from .validate import SCHEMA, ScenarioError, entries, check_params, check_raw  # noqa: F401 (ScenarioError re-exported)
 
-BUILTIN = ("halt", "halt_push")
+BUILTIN = ("halt", "halt_push", "halt_offcentre")
 
 DEFAULTS = {
     "method": "aware",
@@ -86,8 +87,11 @@ def parse(raw: dict):
                 params[sect][k] = [0.0] * dim if v is None else [float(a) for a in entries(v)]
     phases = tuple(Phase(FREE if p["mode"] == "free" else CONTACT, int(p.get("stage", 0)), int(p["knots"]))
                    for p in d["phase"])
+    rigid, extra = body.parse(d, dim)
+    for sect, table in extra.items():
+        params[sect].update(table)
     structure = Structure(phases=phases, dim=dim, method=d["method"],
-                          goal_velocity="velocity" in goal, goal_position="position" in goal)
+                          goal_velocity="velocity" in goal, goal_position="position" in goal, body=rigid)
     table = checked["desired"]
     params["force"]["desired"] = [float(table[s] if table else d["force"]["desired"]) for s in checked["stages"]]
     check_params(params, structure)

@@ -184,7 +184,7 @@ def check_raw(raw) -> dict:
         table = raw.get(sect, {})
         if not isinstance(table, dict):
             fail(sect, "expected a table", table)
-        _known(table, keys, sect + ".")
+        _known(table, (*keys, *validate_body.KEYS.get(sect, ())), sect + ".")
         for k, (shape, _) in keys.items():
             if k in table:
                 _typed(f"{sect}.{k}", table[k], shape, dim)
@@ -194,6 +194,7 @@ def check_raw(raw) -> dict:
             fail(key, f"missing ({what})")
     if not {"velocity", "position"} & set(raw.get("goal", {})):
         fail("goal", "missing: give goal.velocity and/or goal.position")
+    validate_body.check_raw(raw, dim)
     stages = _phases(raw.get("phase", _NOTHING))
     desired = raw.get("force", {}).get("desired")
     return {"stages": stages, "desired": _stage_keys(desired, stages) if isinstance(desired, dict) else None}
@@ -245,3 +246,8 @@ def check_params(params, structure) -> None:
         if not lo[i] <= c0[i] <= hi[i]:
             fail(f"initial.ee_position.{i}", f"the end-effector must start inside the workspace "
                  f"[{lo[i]:g}, {hi[i]:g}]", float(c0[i]))
+    if getattr(structure, "body", None) is not None:
+        validate_body.check_params(params, structure)
+
+
+from . import validate_body  # noqa: E402 (it builds on the helpers above)
