@@ -24,7 +24,7 @@ import numpy as np
 SHAPES = ("box", "sphere", "spline")
 BOX_POWER = 40
 SAMPLES = 24             # per spline segment, to start the nearest-point Newton steps
-NEWTON = 6
+NEWTON = 12
 
 
 # --- the closed cubic spline --------------------------------------------------------------
