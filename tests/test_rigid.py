@@ -46,17 +46,17 @@ def test_rigid_jacobians_match_central_differences(dim):
     raw = scenario.read("halt_offcentre" if dim == 2 else "halt")
     raw["phase"] = [{"mode": "free", "knots": 2}, {"mode": "contact", "stage": -1, "knots": 2},
                     {"mode": "contact", "stage": 1, "knots": 2}]
-    raw["object"] = dict(raw["object"], model="rigid", contact_point=[0.26, 0.3], inertia=[0.1, 0.2, 0.3][: 1 if dim == 2 else 3])
+    raw["object"] = dict(raw["object"], model="rigid", contact_point=[0.26, 0.3], inertia=0.1 if dim == 2 else [0.1, 0.2, 0.3])
     s, p = scenario.parse(raw)
     tr = object_models.transcription(s)
     rng = np.random.default_rng(0)
     x = tr.coasting_guess(p) + 0.1 * rng.standard_normal(tr.n)
     x = x.at[tr.n_knot_vars:].set(jnp.abs(x[tr.n_knot_vars:]) + 0.05).at[-1].set(0.27)
+    h, E = 1e-6, jnp.eye(tr.n)
     for fn in (tr.eq, tr.ineq):
-        J = np.asarray(jax.jacfwd(fn)(x, p))
-        h = 1e-6
-        fd = np.stack([(np.asarray(fn(x.at[k].add(h), p)) - np.asarray(fn(x.at[k].add(-h), p))) / (2 * h)
-                       for k in range(tr.n)], axis=1)
+        J = np.asarray(jax.jit(jax.jacfwd(fn))(x, p))
+        col = jax.jit(jax.vmap(lambda e: (fn(x + h * e, p) - fn(x - h * e, p)) / (2 * h)))
+        fd = np.asarray(col(E)).T
         np.testing.assert_allclose(J, fd, atol=1e-6, rtol=1e-6)
 
 
