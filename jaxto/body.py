@@ -121,7 +121,8 @@ def parse(d: dict, dim: int):
                         "contact_point": [float(a) for a in cp] if free else [float(cp)] * 2},
              "initial": {k: _vec(d["initial"].get(k, 0.0), r) for k in ("orientation", "angular_velocity")},
              "goal": {"spin": float(d.get("goal", {}).get("spin", np.inf)),
-                      "max_rotation": float(d.get("goal", {}).get("max_rotation", np.inf))}}
+                      "max_rotation": float(d.get("goal", {}).get("max_rotation", np.inf)),
+                      "drift": float(d.get("goal", {}).get("drift", 0.0))}}
     if points is not None:
         extra["object"]["points"] = points
     return Body(shape=shape, n_points=len(points or ()), free_contact=free), extra

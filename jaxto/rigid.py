@@ -122,8 +122,9 @@ class RigidTranscription(Transcription):
                                                  c[0] - ini["ee_position"], cd[0],
                                                  th[0] - ini["orientation"], om[0] - ini["angular_velocity"])]
         goal = params["goal"]
-        if self.s.goal_velocity:
-            rows += [("goal velocity", yd[-1] - goal["velocity"])]
+        if self.s.goal_velocity:      # along the approach; across it the bounds allow goal.drift
+            u = ini["velocity"] / jnp.linalg.norm(ini["velocity"])
+            rows += [("goal velocity", jnp.atleast_1d(u @ (yd[-1] - goal["velocity"])))]
         if self.s.goal_position:
             rows += [("goal position", y[-1] - goal["position"])]
         return rows
@@ -167,6 +168,9 @@ class RigidTranscription(Transcription):
         lo["th"] = full(ini["orientation"] - goal["max_rotation"], self.r)
         hi["th"] = full(ini["orientation"] + goal["max_rotation"], self.r)
         lo["om"], hi["om"] = lo["om"].at[-1].set(-goal["spin"]), hi["om"].at[-1].set(goal["spin"])
+        if s.goal_velocity:
+            lo["yd"] = lo["yd"].at[-1].set(goal["velocity"] - goal["drift"])
+            hi["yd"] = hi["yd"].at[-1].set(goal["velocity"] + goal["drift"])
         t, fa, cp = params["timing"]["dt"], params["force"]["alpha"], params["object"]["contact_point"]
         na = len(s.stages)
         pack = lambda d: jnp.concatenate([d[k] for k in self.fields], axis=1).ravel()  # noqa: E731
@@ -186,6 +190,8 @@ class RigidTranscription(Transcription):
         t = self._knot_table(None)
         t["c"][:], t["cdd"][:], t["th"][:] = "workspace", "acceleration limit", "rotation limit"
         t["om"][-1] = "final spin"
+        if self.s.goal_velocity:
+            t["yd"][-1] = "goal drift"
         knots = np.concatenate([t[k] for k in self.fields], axis=1).ravel()
         s = self.s
         bounds = np.concatenate([knots, np.full(s.n_phases, "step length", dtype=object),

@@ -1,7 +1,7 @@
 """Validation of the rotating object's keys (object.model = "rigid"), in the style of `validate`.
 
 Keys: object.model, shape, inertia, points, contact_point; initial.orientation,
-initial.angular_velocity; goal.spin, goal.max_rotation.  All but object.model need the rigid
+initial.angular_velocity; goal.spin, goal.max_rotation, goal.drift.  All but object.model need the rigid
 model; the spline needs points and a contact point; its points go counter-clockwise about the
 centre of mass (the body frame's origin).
 """
@@ -14,7 +14,7 @@ from .validate import _show, entries, fail, real
 
 KEYS = {"object": ("model", "shape", "inertia", "points", "contact_point"),
         "initial": ("orientation", "angular_velocity"),
-        "goal": ("spin", "max_rotation")}
+        "goal": ("spin", "max_rotation", "drift")}
 MIN_POINTS, MAX_POINTS = 4, 200
 CENTROID_TOL = 0.02       # of the curve's size: how far the centroid may sit from the origin
 
@@ -66,7 +66,7 @@ def check_raw(raw, dim):
     for k in ("orientation", "angular_velocity"):
         if k in raw.get("initial", {}):
             _angular(f"initial.{k}", raw["initial"][k], dim)
-    for k, rule in (("spin", 0.0), ("max_rotation", 1e-12)):
+    for k, rule in (("spin", 0.0), ("max_rotation", 1e-12), ("drift", 0.0)):
         if k in raw.get("goal", {}):
             v = _numbers(f"goal.{k}", raw["goal"][k], None)
             if v < rule:

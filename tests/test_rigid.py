@@ -9,27 +9,44 @@ from jaxto.planner import Planner
 from jaxto.scenario import ScenarioError
 
 
-def _small(raw, **object_keys):
-    raw = dict(raw, dimension=2, phase=[{"mode": "free", "knots": 4}, {"mode": "contact", "stage": -1, "knots": 8}])
-    raw["initial"] = {"position": [0.0, 0.0], "velocity": [0.0, 0.65], "ee_position": [0.0, 0.5]}
-    raw["goal"] = {"velocity": [0.0, 0.0]}
-    raw["robot"] = dict(raw["robot"], workspace_lo=[-0.1, 0.2], workspace_hi=[0.1, 1.0])
-    raw["object"] = dict(raw["object"], **object_keys)
-    return raw
-
-
-def test_through_centre_the_rigid_model_has_the_translational_optimum():
+@pytest.fixture(scope="module")
+def rigid():
+    """One rigid Planner (the structure of `halt` with object.model = "rigid"); off-centre and through-centre plans."""
+    structure, off = scenario.load("halt_offcentre")
     raw = scenario.read("halt")
-    out = []
-    for keys in ({}, {"model": "rigid"}):
-        s, p = scenario.parse(_small(raw, **keys))
-        plan = Planner(s, p).solve(p)
-        assert plan.status == "converged"
-        out.append(plan)
-    a, b = out
-    assert abs(a.objective - b.objective) < 1e-8
-    assert np.max(np.abs(b.traj["th"])) < 1e-12 and np.max(np.abs(b.traj["om"])) < 1e-12
-    assert abs(a.alpha[-1] - b.alpha[-1]) < 1e-6
+    raw["object"] = dict(raw["object"], model="rigid")
+    centre_structure, centre = scenario.parse(raw)
+    assert centre_structure == structure
+    planner = Planner(structure, off)
+    return planner, off, planner.solve(off), planner.solve(centre)
+
+
+def test_through_centre_the_rigid_model_has_the_translational_optimum(halt, rigid):
+    reference, plan = halt[2], rigid[3]
+    assert plan.status == "converged"
+    assert abs(plan.objective - reference.objective) < 1e-8
+    assert np.max(np.abs(plan.traj["th"])) < 1e-12 and np.max(np.abs(plan.traj["om"])) < 1e-12
+    assert abs(plan.alpha[-1] - reference.alpha[-1]) < 1e-6
+
+
+def test_off_centre_halt_converges_and_balances_angular_momentum(rigid):
+    planner, p, plan, _ = rigid
+    assert plan.status == "converged"
+    tr, goal = plan.traj, p["goal"]
+    om, th, y, c, f = tr["om"], tr["th"], tr["y"], tr["c"], tr["f"]
+    assert np.max(np.abs(th[:, :2])) < 1e-12 and np.max(np.abs(om[:, :2])) < 1e-12    # a yaw about z only
+    # the contact torque (c − y) × f, from the plan's own points, integrated as the transcription does
+    torque = np.cross(c - y, f)[:, 2]
+    impulse = np.sum(np.diff(plan.time) / 2 * (torque[:-1] + torque[1:]))
+    j_z = float(p["object"]["inertia"][2])
+    assert abs(impulse) > 0.05                        # off-centre: a real torque, not a zero balance
+    assert abs(j_z * (om[-1, 2] - om[0, 2]) - impulse) < 1e-6
+    # the task: stopped along the approach, the spin, turn and drift within their bounds
+    yd = tr["yd"][-1]
+    assert abs(yd[1]) < 1e-8
+    assert abs(om[-1, 2]) <= float(goal["spin"]) + 1e-8 and np.max(np.abs(th)) <= float(goal["max_rotation"]) + 1e-8
+    assert np.max(np.abs(yd)) <= float(goal["drift"]) + 1e-8
+    assert np.min(plan.normal_force) > -1e-9                                          # it only pushes
 
 
 def test_euler_angle_rates_give_the_body_rates():
@@ -43,7 +60,12 @@ def test_euler_angle_rates_give_the_body_rates():
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_rigid_jacobians_match_central_differences(dim):
-    raw = scenario.read("halt_offcentre" if dim == 2 else "halt")
+    raw = scenario.read("halt_offcentre")
+    if dim == 2:                                  # the planar version: drop z
+        raw["dimension"] = 2
+        for sect, keys in (("initial", ("position", "velocity", "ee_position")), ("goal", ("velocity",)),
+                           ("robot", ("workspace_lo", "workspace_hi"))):
+            raw[sect] = dict(raw[sect], **{k: raw[sect][k][:2] for k in keys})
     raw["phase"] = [{"mode": "free", "knots": 2}, {"mode": "contact", "stage": -1, "knots": 2},
                     {"mode": "contact", "stage": 1, "knots": 2}]
     raw["object"] = dict(raw["object"], model="rigid", contact_point=[0.26, 0.3], inertia=0.1 if dim == 2 else [0.1, 0.2, 0.3])
@@ -53,11 +75,10 @@ def test_rigid_jacobians_match_central_differences(dim):
     x = tr.coasting_guess(p) + 0.1 * rng.standard_normal(tr.n)
     x = x.at[tr.n_knot_vars:].set(jnp.abs(x[tr.n_knot_vars:]) + 0.05).at[-1].set(0.27)
     h, E = 1e-6, jnp.eye(tr.n)
-    for fn in (tr.eq, tr.ineq):
-        J = np.asarray(jax.jit(jax.jacfwd(fn))(x, p))
-        col = jax.jit(jax.vmap(lambda e: (fn(x + h * e, p) - fn(x - h * e, p)) / (2 * h)))
-        fd = np.asarray(col(E)).T
-        np.testing.assert_allclose(J, fd, atol=1e-6, rtol=1e-6)
+    fn = lambda x_: jnp.concatenate([tr.eq(x_, p), tr.ineq(x_, p)])  # noqa: E731
+    J = np.asarray(jax.jit(jax.jacfwd(fn))(x))
+    fd = np.asarray(jax.jit(jax.vmap(lambda e: (fn(x + h * e) - fn(x - h * e)) / (2 * h)))(E)).T
+    np.testing.assert_allclose(J, fd, atol=1e-6, rtol=1e-6)
 
 
 @pytest.mark.parametrize("change, key", [

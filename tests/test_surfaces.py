@@ -33,21 +33,28 @@ def blob():
     return jnp.asarray(np.stack([1.3 * r * np.cos(a), r * np.sin(a)], 1))
 
 
+def _batched(shape, obj):
+    """Jitted, vmapped d(p) and ∇d(p) over query points (one compilation per test)."""
+    return jax.jit(jax.vmap(jax.value_and_grad(lambda p: surfaces.signed_distance(shape, p, obj))))
+
+
 def test_spline_distance_and_normal_match_a_dense_polygon(blob):
     dense = np.asarray(surfaces.spline_eval(blob, jnp.arange(9 * 4000) / 4000.0)[0])
-    obj = {"points": blob, "half_size": 0.1}
-    d_fn = jax.jit(lambda p: surfaces.signed_distance("spline", p, obj))
-    g_fn = jax.jit(jax.grad(lambda p: surfaces.signed_distance("spline", p, obj)))
     e = np.roll(dense, -1, 0) - dense
-    turn = np.max(np.abs(np.arctan2(np.cross(e, np.roll(e, -1, 0)), np.sum(e * np.roll(e, -1, 0), 1))))
-    rng = np.random.default_rng(1)
-    for p in _query_points(rng, 40, 0.25):
+    e1 = np.roll(e, -1, 0)
+    turn = np.max(np.abs(np.arctan2(e[:, 0] * e1[:, 1] - e[:, 1] * e1[:, 0], np.sum(e * e1, 1))))
+    pts = _query_points(np.random.default_rng(1), 40, 0.25)
+    d, n = map(np.asarray, _batched("spline", {"points": blob, "half_size": 0.1})(jnp.asarray(pts)))
+    checked = 0
+    for p, d_p, n_p in zip(pts, d, n):
         d_ref, n_ref = _polygon_distance(dense, p)
         if abs(d_ref) < 5e-3:        # keep away from the curve, where the polygon's normal is ill-defined
             continue
-        assert abs(float(d_fn(jnp.asarray(p))) - d_ref) < 1e-7
+        checked += 1
+        assert abs(d_p - d_ref) < 1e-7
         # a polygon's normal is its edge's: off the curve's by up to the turning angle of one edge
-        assert np.linalg.norm(np.asarray(g_fn(jnp.asarray(p))) - n_ref) <= turn
+        assert np.linalg.norm(n_p - n_ref) <= turn
+    assert checked >= 30
 
 
 def test_spline_through_circle_samples_is_the_circle_to_the_interpolation_bound():
@@ -55,30 +62,32 @@ def test_spline_through_circle_samples_is_the_circle_to_the_interpolation_bound(
     a = 2 * np.pi * np.arange(m) / m
     obj = {"points": jnp.asarray(np.stack([R * np.cos(a), R * np.sin(a)], 1)), "half_size": R}
     bound = 5 / 384 * R * (2 * np.pi / m) ** 4          # cubic-spline interpolation error, f'''' = R
-    rng = np.random.default_rng(2)
-    for p in _query_points(rng, 30, 0.3):
-        d = float(surfaces.signed_distance("spline", jnp.asarray(p), obj))
-        n = np.asarray(jax.grad(lambda q: surfaces.signed_distance("spline", q, obj))(jnp.asarray(p)))
-        assert abs(d - (np.linalg.norm(p) - R)) < bound
-        assert np.linalg.norm(n - p / np.linalg.norm(p)) < 100 * bound / R
-    for s in np.linspace(0, 1, 7, endpoint=False):    # g_pt on the curve, normal radial
-        g, n_in = surfaces.surface_point("spline", s, obj, 2)
-        assert abs(float(surfaces.signed_distance("spline", g, obj))) < 1e-12
-        assert abs(np.linalg.norm(np.asarray(g)) - R) < bound
-        np.testing.assert_allclose(-np.asarray(n_in), np.asarray(g) / np.linalg.norm(g), atol=100 * bound / R)
+    dist = _batched("spline", obj)
+    pts = _query_points(np.random.default_rng(2), 30, 0.3)
+    d, n = map(np.asarray, dist(jnp.asarray(pts)))
+    r = np.linalg.norm(pts, axis=1)
+    assert np.max(np.abs(d - (r - R))) < bound
+    assert np.max(np.linalg.norm(n - pts / r[:, None], axis=1)) < 100 * bound / R
+    s = jnp.linspace(0, 1, 7, endpoint=False)            # g_pt on the curve, normal radial
+    g, n_in = jax.jit(jax.vmap(lambda u: surfaces.surface_point("spline", u, obj, 2)))(s)
+    d_g = np.asarray(dist(g)[0])
+    g, n_in = np.asarray(g), np.asarray(n_in)
+    assert np.max(np.abs(d_g)) < 1e-12
+    assert np.max(np.abs(np.linalg.norm(g, axis=1) - R)) < bound
+    np.testing.assert_allclose(-n_in, g / np.linalg.norm(g, axis=1, keepdims=True), atol=100 * bound / R)
 
 
 def test_box_and_sphere_points_lie_on_their_surfaces():
     obj = {"half_size": 0.1}
     for shape, params in (("box", (0.0, 0.03, 0.25, 0.28, 0.52, 0.7)), ("sphere", (0.0, 0.1, 0.3, 0.6, 0.9))):
-        for s in params:                        # the box: the middle half of its faces
-            g, n_in = surfaces.surface_point(shape, s, obj, 3)
-            assert abs(float(surfaces.signed_distance(shape, g, obj))) < 1e-12
-            assert abs(float(surfaces.signed_distance(shape, g - 0.01 * n_in, obj)) - 0.01) < 1e-9
+        g, n_in = jax.vmap(lambda u: surfaces.surface_point(shape, u, obj, 3))(jnp.asarray(params))
+        d = jax.vmap(lambda p: surfaces.signed_distance(shape, p, obj))     # the box: the middle half of its faces
+        assert np.max(np.abs(np.asarray(d(g)))) < 1e-12
+        assert np.max(np.abs(np.asarray(d(g - 0.01 * n_in)) - 0.01)) < 1e-9
     # near its corners the box's superellipsoid stays within 2 % of b of the face
-    for s in np.linspace(0, 1, 41):
-        g, _ = surfaces.surface_point("box", s, obj, 2)
-        assert 0 <= float(surfaces.signed_distance("box", g, obj)) < 0.02 * 0.1
+    g, _ = jax.vmap(lambda u: surfaces.surface_point("box", u, obj, 2))(jnp.linspace(0, 1, 41))
+    d = np.asarray(jax.vmap(lambda p: surfaces.signed_distance("box", p, obj))(g))
+    assert np.all(d >= 0) and np.all(d < 0.02 * 0.1)
     # the ray parameter inverts the box's perimeter parameterisation
     for s in (0.02, 0.25, 0.4, 0.7):
         g, _ = surfaces.surface_point("box", s, obj, 2)
