@@ -1,10 +1,11 @@
 """The rigid object model: translational optimum through the centre, derivatives, angular momentum, validation."""
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 import pytest
 
-from jaxto import body, object_models, scenario
+from jaxto import body, object_models, scenario, simulate_rigid, surfaces
 from jaxto.planner import Planner
 from jaxto.scenario import ScenarioError
 
@@ -101,3 +102,34 @@ def test_rigid_keys_are_validated(change, key):
         raw[sect] = dict(raw.get(sect, {}), **table)
     with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
         scenario.parse(raw)
+
+
+def test_off_centre_replay_keeps_contact_and_ends_as_planned(rigid):
+    """The C engine replays the off-centre plan (MJX, float32: scripts/replay_offcentre.py)."""
+    _, p, plan, _ = rigid
+    sc, (q, qd, gap) = simulate_rigid.replay(plan, p, "c")
+    t = np.arange(1, len(gap) + 1) * sc.timestep
+    t_contact = plan.time[np.argmax(np.any(plan.traj["f"] != 0, axis=1)) - 1]
+    window = (t > t_contact + 0.02) & (t <= plan.time[-1])
+    assert np.max(gap[window]) < 1e-3 and np.min(gap) > -2e-3
+    end = np.searchsorted(t, plan.time[-1])
+    assert abs(qd[end, 2] - plan.traj["om"][-1, 2]) < 0.05
+    np.testing.assert_allclose(qd[end, :2], plan.traj["yd"][-1, :2], atol=0.01)
+
+
+def test_the_scene_mesh_of_a_spline_has_the_spline_distance():
+    pts = np.array([[0.12, 0.0], [0.06, 0.09], [-0.06, 0.09], [-0.12, 0.0], [-0.06, -0.09], [0.06, -0.09]])
+    raw = scenario.read("halt_offcentre")
+    raw["object"] = dict(raw["object"], shape="spline", points=pts.tolist(), contact_point=0.25)
+    s, p = scenario.parse(raw)
+    plan = type("P", (), {"structure": s})()
+    m = simulate_rigid.scene(plan, p).model()
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(3)
+    for a in rng.uniform(0, 2 * np.pi, 8):
+        pos = 0.18 * np.array([np.cos(a), np.sin(a)])
+        d.qpos[:] = [0, 0, 0, *pos]
+        mujoco.mj_forward(m, d)
+        gap = mujoco.mj_geomDistance(m, d, 1, 0, 0.2, None) + m.geom_size[1, 0]
+        ref = float(surfaces.signed_distance("spline", jnp.asarray([*pos, 0.0]), p["object"]))
+        assert abs(gap - ref) < 5e-4          # the mesh is a 16-per-segment polygon of the curve
