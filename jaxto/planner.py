@@ -94,4 +94,4 @@ def _normals(tr, res, params):
     """Per-knot push direction of a rigid body's plan (None when it is the fixed n)."""
     if not isinstance(tr, RigidTranscription):
         return None
-    return np.asarray(tr.kinematics(tr.unpack(np.asarray(res.x)), params)["normal"])
+    return np.asarray(tr.normals(np.asarray(res.x), params))

@@ -38,6 +38,10 @@ class RigidTranscription(Transcription):
         self.n_s = int(s.body.free_contact)
         self.n_beta = len(s.stages) * (nu - 1)
         self.n = self.n_knot_vars + s.n_phases + len(s.stages) + self.n_beta + self.n_s
+        # one compilation each instead of many small eager ones (they are called once per Planner)
+        self.initial_guess = jax.jit(self.initial_guess)
+        self.typical_scale = jax.jit(self.typical_scale)
+        self.normals = jax.jit(self.normals)
 
     # --- layout ---------------------------------------------------------------------------
     def unpack(self, x):
@@ -74,6 +78,10 @@ class RigidTranscription(Transcription):
         return {"R": R, "lever": lever, "normal": R @ n_b, "n_b": n_b, "a": self.acceleration(z, params),
                 "tangents": jnp.einsum("kij,tj->kti", R, models.tangents(n_b)),          # (k, ν-1, ν)
                 "om_w": world(z["om"]), "omd_w": world(omd), "omd": omd}
+
+    def normals(self, x, params):
+        """The push direction n = R n_b per knot of a solution x."""
+        return self.kinematics(self.unpack(x), params)["normal"]
 
     def normal_force(self, z, params):
         return jnp.sum(z["f"] * self.kinematics(z, params)["normal"], axis=-1)
