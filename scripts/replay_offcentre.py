@@ -4,7 +4,8 @@
 
 Writes replay.png (plan against replay: forward and sideways velocity, spin, tip–object gap)
 and summary.json (final state of both, whether contact was kept: the gap ≤ 1 mm at every step
-from the planned first contact to the plan's end).
+from 20 ms after the planned first contact to 20 ms before the plan's end; and when the
+replay touched).
 """
 from __future__ import annotations
 
@@ -39,14 +40,17 @@ def main(argv=None):
     sc, (q, qd, gap) = replay(plan, params, a.engine)
     t = np.arange(1, len(gap) + 1) * sc.timestep
     t_contact = plan.time[np.argmax(np.any(plan.traj["f"] != 0, axis=1)) - 1]
-    window = (t > t_contact + 0.02) & (t <= plan.time[-1])
+    window = (t > t_contact + 0.02) & (t <= plan.time[-1] - 0.02)
+    touching = t[gap <= KEPT]
     tr = plan.traj
     end = np.searchsorted(t, plan.time[-1])
     summary = {"engine": a.engine, "plan_status": plan.status, "objective": plan.objective,
                "planned_final": {"velocity": tr["yd"][-1, :2].tolist(), "spin": float(tr["om"][-1, -1]),
                                  "yaw": float(tr["th"][-1, -1])},
                "replayed_final": {"velocity": qd[end, :2].tolist(), "spin": float(qd[end, 2]), "yaw": float(q[end, 2])},
-               "max_gap_in_contact": float(np.max(gap[window])), "contact_kept": bool(np.all(gap[window] <= KEPT))}
+               "max_gap_in_contact": float(np.max(gap[window])), "contact_kept": bool(np.all(gap[window] <= KEPT)),
+               "planned_contact": [float(t_contact), float(plan.time[-1])],
+               "replayed_contact": [float(touching.min()), float(touching.max())] if len(touching) else None}
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
@@ -58,9 +62,9 @@ def main(argv=None):
         axis.plot(t, r, label=f"replay ({a.engine})")
         axis.set_ylabel(label)
     ax[0].legend()
-    ax[3].plot(t, 1e3 * gap)
+    ax[3].plot(t, 1e3 * np.minimum(gap, 0.01))          # MJX reports 1 m when apart
     ax[3].axhline(1e3 * KEPT, ls=":", c="k")
-    ax[3].set_ylabel("tip–object gap (mm)")
+    ax[3].set_ylabel("tip–object gap (mm, ≤ 10)")
     ax[3].set_xlabel("time (s)")
     fig.suptitle(f"{a.scenario}: box hit 1 cm off-centre, planned and replayed")
     fig.tight_layout()

@@ -8,7 +8,7 @@ friction (condim="3", μ = the plan's μ_c), since an off-centre plan steers the
 a tangential share of the force.  The replay follows the plan's contact point: per step the tip's
 actuator force is m_e c̈ + f (the planned contact force: the object pushes back with it) and a
 stiff PD on the tip's surface point c = centre + r n(t), n the planned, rotating push
-direction.  Everything here takes plain arrays; `mjx` runs the same model in float32.
+direction.  Everything here takes plain arrays; `run_mjx` runs the same model in MJX.
 """
 from __future__ import annotations
 
@@ -113,20 +113,22 @@ def run_c(scene: RigidScene, ref, qpos0, qvel0):
 
 
 def run_mjx(scene: RigidScene, ref, qpos0, qvel0):
-    """The same rollout in MJX (float32, one jitted scan); the gap is the pair's contact distance."""
+    """The same rollout in MJX (one jitted scan, in MJX's dtype: float64 under jax_enable_x64); the gap is the pair's contact distance."""
     import jax
     import jax.numpy as jnp
     from mujoco import mjx
 
     m = mjx.put_model(scene.model())
-    d0 = mjx.make_data(m).replace(qpos=jnp.asarray(qpos0, jnp.float32), qvel=jnp.asarray(qvel0, jnp.float32))
+    d0 = mjx.make_data(m)
+    dtype = d0.qpos.dtype
+    d0 = d0.replace(qpos=jnp.asarray(qpos0, dtype), qvel=jnp.asarray(qvel0, dtype))
     me, r = scene.ee_mass, scene.tip_radius
 
     def step(d, ref_k):
-        d = d.replace(ctrl=actuation(ref_k, d.qpos[3:], d.qvel[3:], me, r, k=5000.0).astype(jnp.float32))
+        d = d.replace(ctrl=actuation(ref_k, d.qpos[3:], d.qvel[3:], me, r, k=5000.0).astype(dtype))
         d = mjx.step(m, d)
         return d, (d.qpos[:3], d.qvel[:3], jnp.min(d.contact.dist))
 
-    xs = tuple(jnp.asarray(a, jnp.float32) for a in ref)
+    xs = tuple(jnp.asarray(a, dtype) for a in ref)
     _, (q, qd, gap) = jax.jit(lambda d, x: jax.lax.scan(step, d, x))(d0, xs)
     return np.asarray(q), np.asarray(qd), np.asarray(gap)

@@ -95,6 +95,8 @@ def test_rigid_jacobians_match_central_differences(dim):
     ({"object": {"model": "rigid", "inertia": -1.0}}, "object.inertia"),
     ({"object": {"model": "rigid", "contact_point": [0.1, 0.2]}}, "object.contact_point"),     # crosses a corner
     ({"goal": {"velocity": [0, 0, 0], "spin": -1.0}, "object": {"model": "rigid"}}, "goal.spin"),
+    ({"goal": {"velocity": [0, 0, 0], "drift": -0.1}, "object": {"model": "rigid"}}, "goal.drift"),
+    ({"goal": {"velocity": [0, 0, 0], "drift": 0.1}}, "goal.drift"),                  # needs the rigid model
 ])
 def test_rigid_keys_are_validated(change, key):
     raw = scenario.read("halt")
