@@ -62,9 +62,9 @@ def main(argv=None):
         axis.plot(t, r, label=f"replay ({a.engine})")
         axis.set_ylabel(label)
     ax[0].legend()
-    ax[3].plot(t, 1e3 * np.minimum(gap, 0.01))          # MJX reports 1 m when apart
+    ax[3].plot(t, 1e3 * gap)
     ax[3].axhline(1e3 * KEPT, ls=":", c="k")
-    ax[3].set_ylabel("tip–object gap (mm, ≤ 10)")
+    ax[3].set_ylabel("tip–object gap (mm, ≤ 50)")
     ax[3].set_xlabel("time (s)")
     fig.suptitle(f"{a.scenario}: box hit 1 cm off-centre, planned and replayed")
     fig.tight_layout()

@@ -102,18 +102,29 @@ def run_c(scene: RigidScene, ref, qpos0, qvel0):
     d = mujoco.MjData(m)
     d.qpos[:], d.qvel[:] = qpos0, qvel0
     steps = len(ref[0])
-    q, qd, gap = np.zeros((steps, 3)), np.zeros((steps, 3)), np.zeros(steps)
-    g1, g2 = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "tip"), mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "obj")
+    qpos, qvel = np.zeros((steps, 5)), np.zeros((steps, 5))
     for k in range(steps):
         d.ctrl[:] = actuation([a[k] for a in ref], d.qpos[3:], d.qvel[3:], scene.ee_mass, scene.tip_radius)
         mujoco.mj_step(m, d)
-        q[k], qd[k] = d.qpos[:3], d.qvel[:3]
-        gap[k] = mujoco.mj_geomDistance(m, d, g1, g2, 0.05, None)
-    return q, qd, gap
+        qpos[k], qvel[k] = d.qpos, d.qvel
+    return qpos[:, :3], qvel[:, :3], gaps(scene, qpos)
+
+
+def gaps(scene: RigidScene, qpos):
+    """The tip–object distance (negative: penetration) at each row of qpos, by MuJoCo's geom distance."""
+    m = scene.model()
+    d = mujoco.MjData(m)
+    g1, g2 = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "tip"), mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "obj")
+    out = np.zeros(len(qpos))
+    for k, q in enumerate(qpos):
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        out[k] = mujoco.mj_geomDistance(m, d, g1, g2, 0.05, None)
+    return out
 
 
 def run_mjx(scene: RigidScene, ref, qpos0, qvel0):
-    """The same rollout in MJX (one jitted scan, in MJX's dtype: float64 under jax_enable_x64); the gap is the pair's contact distance."""
+    """The same rollout in MJX (one jitted scan, in MJX's dtype: float64 under jax_enable_x64); gaps as `run_c`'s."""
     import jax
     import jax.numpy as jnp
     from mujoco import mjx
@@ -127,8 +138,9 @@ def run_mjx(scene: RigidScene, ref, qpos0, qvel0):
     def step(d, ref_k):
         d = d.replace(ctrl=actuation(ref_k, d.qpos[3:], d.qvel[3:], me, r, k=5000.0).astype(dtype))
         d = mjx.step(m, d)
-        return d, (d.qpos[:3], d.qvel[:3], jnp.min(d.contact.dist))
+        return d, (d.qpos, d.qvel)
 
     xs = tuple(jnp.asarray(a, dtype) for a in ref)
-    _, (q, qd, gap) = jax.jit(lambda d, x: jax.lax.scan(step, d, x))(d0, xs)
-    return np.asarray(q), np.asarray(qd), np.asarray(gap)
+    _, (qpos, qvel) = jax.jit(lambda d, x: jax.lax.scan(step, d, x))(d0, xs)
+    qpos, qvel = np.asarray(qpos, float), np.asarray(qvel, float)
+    return qpos[:, :3], qvel[:, :3], gaps(scene, qpos)
