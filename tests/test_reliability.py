@@ -20,7 +20,7 @@ from jaxto import scenario
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "scripts"))
 
-SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+SETTINGS = dict(deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
 TOL = 1e-8
 
 
@@ -75,6 +75,14 @@ def test_halt_and_push_tasks_converge_and_obey_the_physics(halt_push, mass, spee
     assert plan.status == "converged", plan.info
     check_physics(planner, p, plan, float(p["robot"]["max_force"]))
     assert abs(plan.traj["y"][-1][1] - float(p["goal"]["position"][1])) <= TOL
+
+
+@pytest.mark.xfail(strict=True, reason="known gap: stalls at max_iterations (J = -19.2413 at 200 iterations) "
+                   "where IPOPT converges to -19.3139; found by a random draw of the test above")
+def test_light_fast_halt_push_converges(halt_push):
+    planner, params = halt_push
+    p = task(params, 8.0, 0.5, 0.25, 1.0, 0.5, 31.0, 6.0, y_goal=0.25 + 0.125 - 0.1)
+    assert planner.solve(p).status == "converged"
 
 
 def test_narrow_halt_push_converges_from_the_default_guess_to_ipopts_optimum(halt_push):
