@@ -97,28 +97,12 @@ class RigidTranscription(Transcription):
         trap = lambda q, qd: q[1:] - q[:-1] - h / 2 * (qd[:-1] + qd[1:])  # noqa: E731
         rows = [("object dynamics", trap(y, yd)), ("object dynamics", trap(yd, a)),
                 ("object rotation", trap(th, thd)), ("object rotation", trap(om, kin["omd"]))]
-        i = self._free_seg
-        rows += [("end-effector dynamics", c[i + 1] - c[i] - h[i] / 2 * (cd[i] + cd[i + 1])),
-                 ("end-effector dynamics", cd[i + 1] - cd[i] - h[i] / 2 * (cdd[i] + cdd[i + 1]))]
-        i = self._trans_seg
-        rows += [("mode transition", c[i + 1] - c[i] - h[i] * cd[i])]
-        if self.aware:
-            i = self._contact_seg
-            alpha = z["alpha"][self.s.segment_alpha_index[i]]
+        def desired(i, j):
             fmag = params["force"]["desired"][self.s.segment_force_index[i]][:, None]
             beta = z["beta"][self.s.segment_alpha_index[i]][:, :, None]                 # (k, ν-1, 1)
-            fdes = lambda j: fmag * (nrm[j] + jnp.sum(beta * kin["tangents"][j], axis=1))  # noqa: E731
-            phi0 = models.cdds_rate(f[i], fd[i], alpha, fdes(i))
-            phi1 = models.cdds_rate(f[i + 1], fd[i + 1], alpha, fdes(i + 1))
-            rows += [("force model", f[i + 1] - f[i] - h[i] / 2 * (fd[i] + fd[i + 1])),
-                     ("force model", fd[i + 1] - fd[i] - h[i] / 2 * (phi0 + phi1))]
-            rows += [("zero force at first contact", f[self._first_contact]),
-                     ("zero force at first contact", fd[self._first_contact])]
-        else:
-            rows += [("force model", fd)]
-        j = self._free_knot
-        rows += [("no force in free motion", f[j])]
-        rows += [("no force in free motion", fd[j])] if self.aware else []
+            return fmag * (nrm[j] + jnp.sum(beta * kin["tangents"][j], axis=1))
+
+        rows += self._motion_and_force_rows(z, h, desired)
         j = self._contact_knot
         r, w, wd = kin["lever"][j], kin["om_w"][j], kin["omd_w"][j]
         rows += [("contact kinematics", c[j] - y[j] - r),

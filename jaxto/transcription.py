@@ -86,26 +86,8 @@ class Transcription:
             ("object dynamics", y[1:] - y[:-1] - h / 2 * (yd[:-1] + yd[1:])),
             ("object dynamics", yd[1:] - yd[:-1] - h / 2 * (a[:-1] + a[1:])),
         ]
-        i = self._free_seg
-        rows += [("end-effector dynamics", c[i + 1] - c[i] - h[i] / 2 * (cd[i] + cd[i + 1])),
-                 ("end-effector dynamics", cd[i + 1] - cd[i] - h[i] / 2 * (cdd[i] + cdd[i + 1]))]
-        i = self._trans_seg
-        rows += [("mode transition", c[i + 1] - c[i] - h[i] * cd[i])]
-        if self.aware:
-            i = self._contact_seg
-            alpha = z["alpha"][self.s.segment_alpha_index[i]]
-            fdes = params["force"]["desired"][self.s.segment_force_index[i]][:, None] * nrm
-            phi0 = models.cdds_rate(f[i], fd[i], alpha, fdes)
-            phi1 = models.cdds_rate(f[i + 1], fd[i + 1], alpha, fdes)
-            rows += [("force model", f[i + 1] - f[i] - h[i] / 2 * (fd[i] + fd[i + 1])),
-                     ("force model", fd[i + 1] - fd[i] - h[i] / 2 * (phi0 + phi1))]
-            rows += [("zero force at first contact", f[self._first_contact]),
-                     ("zero force at first contact", fd[self._first_contact])]
-        else:
-            rows += [("force model", fd)]
-        j = self._free_knot
-        rows += [("no force in free motion", f[j])]
-        rows += [("no force in free motion", fd[j])] if self.aware else []
+        rows += self._motion_and_force_rows(z, h, lambda i, j: (
+            params["force"]["desired"][self.s.segment_force_index[i]][:, None] * nrm))
         j = self._contact_knot
         rows += [("contact kinematics", c[j] - models.contact_point(y[j], params)),
                  ("contact kinematics", cd[j] - yd[j]), ("contact kinematics", cdd[j] - a[j])]
@@ -118,6 +100,31 @@ class Transcription:
             rows += [("goal velocity", yd[-1] - goal["velocity"])]
         if self.s.goal_position:
             rows += [("goal position", y[-1] - goal["position"])]
+        return rows
+
+    def _motion_and_force_rows(self, z, h, desired):
+        """End-effector dynamics, the mode transition, the cd-DS (impact-aware) and no force in free
+        motion; desired(i, j): the desired force at knots j of the contact segments i."""
+        c, cd, cdd, f, fd = (z[k] for k in ("c", "cd", "cdd", "f", "fd"))
+        i = self._free_seg
+        rows = [("end-effector dynamics", c[i + 1] - c[i] - h[i] / 2 * (cd[i] + cd[i + 1])),
+                ("end-effector dynamics", cd[i + 1] - cd[i] - h[i] / 2 * (cdd[i] + cdd[i + 1]))]
+        i = self._trans_seg
+        rows += [("mode transition", c[i + 1] - c[i] - h[i] * cd[i])]
+        if self.aware:
+            i = self._contact_seg
+            alpha = z["alpha"][self.s.segment_alpha_index[i]]
+            phi0 = models.cdds_rate(f[i], fd[i], alpha, desired(i, i))
+            phi1 = models.cdds_rate(f[i + 1], fd[i + 1], alpha, desired(i, i + 1))
+            rows += [("force model", f[i + 1] - f[i] - h[i] / 2 * (fd[i] + fd[i + 1])),
+                     ("force model", fd[i + 1] - fd[i] - h[i] / 2 * (phi0 + phi1))]
+            rows += [("zero force at first contact", f[self._first_contact]),
+                     ("zero force at first contact", fd[self._first_contact])]
+        else:
+            rows += [("force model", fd)]
+        j = self._free_knot
+        rows += [("no force in free motion", f[j])]
+        rows += [("no force in free motion", fd[j])] if self.aware else []
         return rows
 
     # --- inequalities ---------------------------------------------------------------------

@@ -37,6 +37,17 @@ def contact_normal_force(d, normal):
     return d._impl.efc_force[con.efc_address[0]] * (con.frame[0, 0] @ normal)
 
 
+def physics_step(mx, d, u, scene: Scene, normal):
+    """(next data, contact normal force): one MJX step under controls u, with the object's rolling friction."""
+    nu, mu = scene.dim, scene.rolling_friction
+    d = d.replace(ctrl=u.astype(jnp.float32))
+    if mu > 0:
+        fr = friction.force(jnp, d.qvel[:nu], mu, scene.object_mass)
+        d = d.replace(qfrc_applied=d.qfrc_applied.at[:nu].set(fr.astype(jnp.float32)))
+    d = mjx.step(mx, d)
+    return d, contact_normal_force(d, normal)
+
+
 def make_rollout(scene: Scene, playback="time", batch=jax.vmap):
     """A jitted function (Reference batch, qpos0 (B, nq), qvel0 (B, nv)) → Trace batch, played as `playback`.
 
@@ -48,7 +59,6 @@ def make_rollout(scene: Scene, playback="time", batch=jax.vmap):
     with jax.enable_x64(False):
         mx = _f32(mjx.put_model(scene.model()))
     nu, r, me, dt = scene.dim, scene.tip_radius, scene.ee_mass, scene.timestep
-    mu, mass = scene.rolling_friction, scene.object_mass
 
     def one(ref: Reference, qpos0, qvel0):
         d0 = _f32(mjx.make_data(mx)).replace(qpos=qpos0, qvel=qvel0)
@@ -58,12 +68,7 @@ def make_rollout(scene: Scene, playback="time", batch=jax.vmap):
             clock = controller.sense(jnp, playback, ref, clock, k, dt, -ref.normal @ (d.qpos[:nu] - qpos0[:nu]))
             row = controller.row_at(jnp, ref, clock, k * dt, dt)
             u = control(jnp, row, d.qpos[nu:] + r * ref.normal, d.qvel[nu:], clock.latched, me)
-            d = d.replace(ctrl=u.astype(jnp.float32))
-            if mu > 0:
-                fr = friction.force(jnp, d.qvel[:nu], mu, mass)
-                d = d.replace(qfrc_applied=d.qfrc_applied.at[:nu].set(fr.astype(jnp.float32)))
-            d = mjx.step(mx, d)
-            fn = contact_normal_force(d, ref.normal)
+            d, fn = physics_step(mx, d, u, scene, ref.normal)
             c = d.qpos[nu:] + r * ref.normal
             clock = controller.latch(jnp, playback, ref, clock, (k + 1) * dt, c, fn, dt)
             return (d, _f32(clock)), (d.qpos[:nu], d.qvel[:nu], c, d.qvel[nu:], fn)

@@ -67,7 +67,7 @@ class MjxStepper:
         import jax.numpy as jnp
         from mujoco import mjx
 
-        from .rollout import _f32, contact_normal_force
+        from .rollout import _f32, physics_step
 
         self.scene, self.segment, self.k = scene, int(segment), 0
         with jax.enable_x64(False):
@@ -76,18 +76,12 @@ class MjxStepper:
             q, v = jnp.asarray(np.atleast_2d(qpos0), jnp.float32), jnp.asarray(np.atleast_2d(qvel0), jnp.float32)
             self.state = (jax.vmap(lambda a, b: d0.replace(qpos=a, qvel=b))(q, v), jnp.zeros(q.shape[0], bool))
         nu, r, me, dt = scene.dim, scene.tip_radius, scene.ee_mass, scene.timestep
-        mu, mass = scene.rolling_friction, scene.object_mass
 
         def one(d, latched, ref, k0):
             def step(carry, k):
                 d, latched = carry
                 u = control(jnp, row(ref, k), d.qpos[nu:] + r * ref.normal, d.qvel[nu:], latched, me)
-                d = d.replace(ctrl=u.astype(jnp.float32))
-                if mu > 0:
-                    fr = friction.force(jnp, d.qvel[:nu], mu, mass)
-                    d = d.replace(qfrc_applied=d.qfrc_applied.at[:nu].set(fr.astype(jnp.float32)))
-                d = mjx.step(mx, d)
-                fn = contact_normal_force(d, ref.normal)
+                d, fn = physics_step(mx, d, u, scene, ref.normal)
                 latched = latched | (fn > controller.CONTACT_FORCE)
                 return (d, latched), (d.qpos[:nu], d.qvel[:nu], d.qpos[nu:] + r * ref.normal, d.qvel[nu:], fn)
 
