@@ -8,7 +8,7 @@ first contact, stops the object within 75 % of the workspace's extent; pushing b
 goal position, if there is one, as stiffly as allowed.  The object's trajectory integrates the trapezoidal dynamics
 exactly (rolling friction aside), the end-effector rides on it in contact and follows a
 quintic from rest to the contact state in free motion.  Pure JAX of the parameters; the
-Python loop runs over phases only (static).
+Python loops run over phases only (static); the iterations are `fori_loop`s, to keep the compiled module small.
 """
 from __future__ import annotations
 
@@ -24,13 +24,13 @@ DT_FREE = 0.05     # ΔT of phases the rule has no duration for
 
 def _halt_time(v, f_d, mass, alpha):
     """Time for the cd-DS force rising from zero towards f_d to stop mass·v (Newton on the closed form)."""
-    t = mass * v / f_d + 2.0 / alpha
-    for _ in range(6):
+    def newton(_, t):
         e = jnp.exp(-alpha * t)
         impulse = f_d * (t - 2.0 / alpha + (2.0 + alpha * t) * e / alpha)
         force = f_d * (1.0 - (1.0 + alpha * t) * e)
-        t = t - (impulse - mass * v) / jnp.maximum(force, 1e-9)
-    return t
+        return t - (impulse - mass * v) / jnp.maximum(force, 1e-9)
+
+    return jax.lax.fori_loop(0, 6, newton, mass * v / f_d + 2.0 / alpha)
 
 
 def _halt_distance(t, v, f_d, mass, alpha):
@@ -109,12 +109,13 @@ def stage_alphas(s, params):
             a = jnp.exp(log_a)
             return _halt_distance(_halt_time(speed, f_d, mass, a), speed, f_d, mass, a)
 
-        lo, hi = a_lo, a_hi
-        for _ in range(24):                                 # the halting distance falls with α
+        def bisect(_, c):                                   # the halting distance falls with α
+            lo, hi = c
             mid = (lo + hi) / 2
             far = reach(mid) > 0.75 * length
-            lo, hi = jnp.where(far, mid, lo), jnp.where(far, hi, mid)
-        out[-1] = jnp.exp(hi)
+            return jnp.where(far, mid, lo), jnp.where(far, hi, mid)
+
+        out[-1] = jnp.exp(jax.lax.fori_loop(0, 24, bisect, (a_lo, a_hi))[1])
     return out
 
 
