@@ -1,4 +1,4 @@
-"""Batch studies: one jitted, vmapped planner call over values of one task parameter."""
+"""Batch studies: one jitted planner call over values of one task parameter (vmapped, or mapped in lanes)."""
 from __future__ import annotations
 
 import time
@@ -30,15 +30,28 @@ class Sweep:
     """The planner of a structure mapped over one dotted parameter key, compiled once (AOT).
 
     devices: a ``--devices`` value ("all", or a count; None: one device); the batch is sharded
-    over them (`jaxto.sharding`), padded to a multiple of their number."""
+    over them (`jaxto.sharding`), padded to a multiple of their number.
 
-    def __init__(self, planner: JitPlanner, params, key: str, devices=None):
+    lanes: how many tasks each device solves in lockstep (`jax.vmap`), the batch being mapped
+    over in chunks of that many (`lax.map`); 0 or None: all of them at once.  A vmapped
+    `while_loop` runs every member until the slowest converges and both sides of each branch,
+    which a GPU absorbs in parallel but a CPU pays for (about 1.7× per member, measured), so
+    the default is 1 lane on CPU devices and the whole batch elsewhere."""
+
+    def __init__(self, planner: JitPlanner, params, key: str, devices=None, lanes=None):
         scenario.get_path(params, key)                      # names the key, or suggests one
         self.planner, self.params, self.key = planner, params, key
         self.mesh = sharding.mesh(devices)
         self.devices = sharding.names(self.mesh)
+        if lanes is None:
+            lanes = 1 if self.mesh.devices.flat[0].platform == "cpu" else 0
+        if lanes < 0:
+            raise scenario.ScenarioError(f"--lanes: must be 0 (all) or more (got {lanes})")
+        self.lanes = lanes
         one = lambda v: planner.solve(scenario.set_path(params, key, v))   # noqa: E731
-        self._fn = jax.jit(sharding.spmd(jax.vmap(one), self.mesh))
+        batched = (jax.vmap(one) if not lanes else
+                   lambda v: jax.lax.map(one, v, batch_size=lanes if lanes > 1 else None))
+        self._fn = jax.jit(sharding.spmd(batched, self.mesh))
         self._compiled = {}
 
     def check(self, values):

@@ -1,7 +1,8 @@
-"""A vmapped batch of `halt` tasks over ẏ_0 against the same tasks solved one by one, in one run.
+"""A batch of `halt` tasks over ẏ_0 (one jitted call) against the same tasks solved one by one, in one run.
 
-    python scripts/bench_batch.py [--n 32] [--one-by-one K] [--lo 0.45] [--hi 0.85] [--ipopt] [--json]
+    python scripts/bench_batch.py [--n 32] [--one-by-one K] [--lo 0.45] [--hi 0.85] [--lanes L] [--ipopt] [--json]
 
+The batch is `jaxto.sweep.Sweep`: vmapped L tasks at a time (--lanes; default 1 on CPU, all on GPU).
 Times: the cold compile of the batch (AOT) and of one jitted solve; the warm batch; K warm
 jitted solves one by one (the jax back-end), K warm solves by the osqp back-end (Python loop),
 and, with --ipopt, K CasADi + IPOPT solves (expand=True; graph building not counted).  The
@@ -49,6 +50,7 @@ def main(argv=None):
     ap.add_argument("--lo", type=float, default=0.45)
     ap.add_argument("--hi", type=float, default=0.85)
     ap.add_argument("--ipopt", action="store_true")
+    ap.add_argument("--lanes", type=int, default=None, help="Sweep lanes (default: 1 on CPU, all on GPU)")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
     k = min(a.n, a.one_by_one or a.n)
@@ -58,7 +60,8 @@ def main(argv=None):
     out = Progress(device=str(jax.devices()[0]), n=a.n, one_by_one_sample=k)
 
     jp = JitPlanner(structure, params)
-    sweep = Sweep(jp, params, KEY)
+    sweep = Sweep(jp, params, KEY, lanes=a.lanes)
+    out["lanes"] = sweep.lanes
     out["compile_batch_s"] = sweep.compile(a.n)
     sweep(values)                                            # first execution (allocations)
     sol, out["batch_s"] = sweep(values)

@@ -50,3 +50,8 @@ def test_parse_values():
     assert list(parse_values("0:1:3")) == [0.0, 0.5, 1.0]
     with pytest.raises(ValueError):
         parse_values("0:1:0")
+
+
+def test_sweep_bad_lanes_exits_2(tmp_path):
+    r = run("sweep", "halt", "--param", "object.mass", "--values", "1:2:2", "--lanes", "-1", cache=tmp_path)
+    assert r.returncode == 2 and "--lanes" in r.stderr and "Traceback" not in r.stderr
