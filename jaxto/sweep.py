@@ -11,6 +11,8 @@ from jax.sharding import NamedSharding, PartitionSpec
 from . import scenario, sharding
 from .jit_planner import JitPlanner
 
+GPU_LANES = 256
+
 
 def parse_values(spec: str) -> np.ndarray:
     """``START:STOP:COUNT`` → COUNT evenly spaced values (both ends included)."""
@@ -35,8 +37,9 @@ class Sweep:
     lanes: how many tasks each device solves in lockstep (`jax.vmap`), the batch being mapped
     over in chunks of that many (`lax.map`); 0 or None: all of them at once.  A vmapped
     `while_loop` runs every member until the slowest converges and both sides of each branch,
-    which a GPU absorbs in parallel but a CPU pays for (about 1.7× per member, measured), so
-    the default is 1 lane on CPU devices and the whole batch elsewhere."""
+    which a GPU absorbs in parallel but a CPU pays for (about 1.7× per member, measured).  So
+    the default is 1 lane on CPU devices and GPU_LANES elsewhere (1024 `halt` tasks on an H100:
+    75 s all at once, 54 s in 512 lanes, 46 s in 256, 59 s in 128, 67 s in 64)."""
 
     def __init__(self, planner: JitPlanner, params, key: str, devices=None, lanes=None):
         scenario.get_path(params, key)                      # names the key, or suggests one
@@ -44,7 +47,7 @@ class Sweep:
         self.mesh = sharding.mesh(devices)
         self.devices = sharding.names(self.mesh)
         if lanes is None:
-            lanes = 1 if self.mesh.devices.flat[0].platform == "cpu" else 0
+            lanes = 1 if self.mesh.devices.flat[0].platform == "cpu" else GPU_LANES
         if lanes < 0:
             raise scenario.ScenarioError(f"--lanes: must be 0 (all) or more (got {lanes})")
         self.lanes = lanes

@@ -2,7 +2,7 @@
 
     python scripts/bench_batch.py [--n 32] [--one-by-one K] [--lo 0.45] [--hi 0.85] [--lanes L] [--ipopt] [--json]
 
-The batch is `jaxto.sweep.Sweep`: vmapped L tasks at a time (--lanes; default 1 on CPU, all on GPU).
+The batch is `jaxto.sweep.Sweep`: vmapped L tasks at a time (--lanes; default 1 on CPU, 256 on GPU).
 Times: the cold compile of the batch (AOT) and of one jitted solve; the warm batch; K warm
 jitted solves one by one (the jax back-end), K warm solves by the osqp back-end (Python loop),
 and, with --ipopt, K CasADi + IPOPT solves (expand=True; graph building not counted).  The
@@ -50,7 +50,7 @@ def main(argv=None):
     ap.add_argument("--lo", type=float, default=0.45)
     ap.add_argument("--hi", type=float, default=0.85)
     ap.add_argument("--ipopt", action="store_true")
-    ap.add_argument("--lanes", type=int, default=None, help="Sweep lanes (default: 1 on CPU, all on GPU)")
+    ap.add_argument("--lanes", type=int, default=None, help="Sweep lanes (default: 1 on CPU, 256 on GPU; 0: all)")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
     k = min(a.n, a.one_by_one or a.n)

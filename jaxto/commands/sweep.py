@@ -1,8 +1,9 @@
 """`jaxto sweep FILE_OR_NAME --param KEY --values START:STOP:COUNT [--devices N|all] [--json] [--plot OUT.png]`.
 
 One jitted planner call solves every value (QPs by OSQP's ADMM in JAX), the batch sharded over the
-devices and, on each, vmapped in ``--lanes`` tasks at a time (default: 1 on CPUs, all on GPUs); ``seconds`` is the warm wall time of that batch, ``compile_seconds`` the
-compilation before it, ``devices`` the devices it ran on.
+devices and, on each, vmapped ``--lanes`` tasks at a time (default: 1 on CPUs, 256 on GPUs).
+``seconds`` is the warm wall time of that batch, ``compile_seconds`` the compilation before it,
+``devices`` the devices it ran on.
 """
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ def add_arguments(p):
     p.add_argument("--devices", metavar="N|all", help="shard the batch over N devices or all (default 1); "
                    "several hosts: see README, Scale-out")
     p.add_argument("--lanes", type=int, metavar="L", help="tasks vmapped in lockstep per device; 0: all "
-                   "(default 1 on CPU, where lockstep costs more than it saves; all on GPU)")
+                   "(default 1 on CPU, where lockstep costs more than it saves; 256 on GPU)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="OUT.png", help="α, contact duration and peak force against the value")
 
