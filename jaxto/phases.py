@@ -43,6 +43,7 @@ class Structure:
     goal_velocity: bool = True
     goal_position: bool = False
     body: object = None           # jaxto.body.Body: the rotating object (object.model = "rigid"); None translates
+    robust: object = None         # jaxto.robust.Robust: the [robust] section's constraints; None: canonical
 
     def __post_init__(self):
         if self.dim not in (1, 2, 3):

@@ -9,8 +9,11 @@ not diverge, and the peak force stayed within FORCE_FACTOR × the planned peak (
 Robust options for the impact-aware plan: ``robust="upper"`` plans for ẏ_est (1 + S);
 ``robust="select"`` plans candidates for ẏ_est (1 + e) over the spread (and the nominal and
 upper plans), plays each on a separate, seeded selection sample and keeps the one with the
-highest success rate (ties: the lowest worst-case peak force). The playback (sims.controller
-PLAYBACKS) applies to both planned methods; compliance-only has no plan to re-time.
+highest success rate (ties: the lowest worst-case peak force); ``robust="formulation"`` plans for
+ẏ_est with the scenario's [robust] section set to the interval [1 − S, 1 + S] with scaled limits
+(jaxto.robust: the plan time-scaled to any speed of the interval stays within a_max and f_max).
+The playback (sims.controller PLAYBACKS) applies to both planned methods; compliance-only has no
+plan to re-time.
 """
 from __future__ import annotations
 
@@ -27,6 +30,7 @@ METHODS = ("aware", "agnostic", "compliance")
 FORCE_FACTOR = 3.0
 COMPLIANCE_STIFFNESS = 10.0
 SELECTION_SEED = 7919          # the selection sample never reuses the evaluation sample
+ROBUST = ("none", "upper", "select", "formulation")
 
 
 def epsilons(samples, spread, seed=None) -> np.ndarray:
@@ -41,11 +45,25 @@ def epsilons(samples, spread, seed=None) -> np.ndarray:
 
 
 def agnostic_planner(source):
-    """The impact-agnostic variant of a scenario (its own default w_T = 1): (planner, params)."""
+    """The impact-agnostic variant of a scenario (its own default w_T = 1, no [robust] section: the
+    paper's baseline): (planner, params)."""
     raw = scenario.read(source)
     raw["method"] = "agnostic"
+    raw.pop("robust", None)
     raw.get("cost", {}).pop("duration", None)
     structure, params = scenario.parse(raw)
+    return Planner(structure, params), params
+
+
+def robust_planner(source):
+    """The scenario with a [robust] section over a velocity interval with scaled limits (its other
+    [robust] keys kept): (planner, params); the interval is a parameter, set per spread."""
+    raw = scenario.read(source)
+    raw["robust"] = {**raw.get("robust", {}), "velocity_interval": [1.0, 1.0], "scaled_limits": True}
+    try:
+        structure, params = scenario.parse(raw)
+    except scenario.ScenarioError as e:
+        raise scenario.ScenarioError(f"{source}: {e}") from None
     return Planner(structure, params), params
 
 
@@ -138,8 +156,8 @@ class Study:
         robot: "floating" (the end-effector on slides) or "arm" (the 7-joint arm, sims.arm)."""
         if playback not in controller.PLAYBACKS:
             raise scenario.ScenarioError(f"--playback: one of {controller.PLAYBACKS} (got {playback!r})")
-        if robust not in ("none", "upper", "select"):
-            raise scenario.ScenarioError(f"--robust: 'none', 'upper' or 'select' (got {robust!r})")
+        if robust not in ROBUST:
+            raise scenario.ScenarioError(f"--robust: one of {ROBUST} (got {robust!r})")
         engine_mesh(engine, devices)                        # bad --engine / --devices before planning
         if planned is None:
             ag_planner, ag_params = agnostic_planner(source)
@@ -147,6 +165,7 @@ class Study:
         self.planner, self.params, self.agnostic = planned
         self.playback, self.robust, self.candidates, self.hold, self.log = playback, robust, candidates, hold, log
         self._plans = {}
+        self._robust = robust_planner(source) if robust == "formulation" else None
         nominal = self.plan(0.0)
         log(f"planned: aware {nominal.status}, agnostic {self.agnostic.status}")
         self.engine = Engine(simulate.scene(nominal, self.params, robot), engine, chunk, devices, bar)
@@ -156,6 +175,15 @@ class Study:
         key = round(float(e), 6)
         if key not in self._plans:
             self._plans[key] = self.planner.solve(with_speed(self.params, 1.0 + key))
+        return self._plans[key]
+
+    def robust_plan(self, spread):
+        """The plan of the robust formulation over the speed interval [1 − spread, 1 + spread], solved once."""
+        key = ("formulation", round(float(spread), 6))
+        if key not in self._plans:
+            planner, params = self._robust
+            self._plans[key] = planner.solve(scenario.set_path(params, "robust.velocity_interval",
+                                                               np.array([1.0 - key[1], 1.0 + key[1]])))
         return self._plans[key]
 
     def candidate_plans(self, spread) -> dict:
@@ -186,6 +214,8 @@ class Study:
             return self.plan(0.0), None
         if self.robust == "upper":
             return self.plan(spread), {"planned_for": spread}
+        if self.robust == "formulation":
+            return self.robust_plan(spread), {"planned_for": 0.0, "velocity_interval": [1.0 - spread, 1.0 + spread]}
         cands = self.candidate_plans(spread)
         sel = epsilons(samples, spread, SELECTION_SEED)
         outs = self.play(list(cands.values()), sel, steps, self.playback, "selection")
@@ -198,8 +228,9 @@ class Study:
         """(summary, per-rollout rows) at one spread; the summary follows the JSON contract."""
         nominal = self.plan(0.0)
         eps = epsilons(samples, spread, seed)
-        steps = self.steps([nominal, self.agnostic, self.plan(spread)] if self.robust != "none"
-                           else [nominal, self.agnostic], spread)
+        extra = ([] if self.robust == "none" else [self.robust_plan(spread)] if self.robust == "formulation"
+                 else [self.plan(spread)])
+        steps = self.steps([nominal, self.agnostic, *extra], spread)
         aware, selection = self.choose(spread, samples, steps)
         r0, s0 = self.engine.rollouts, self.engine.seconds
         plans = [aware, self.agnostic] + ([nominal] if aware is not nominal else [])
@@ -219,7 +250,9 @@ class Study:
         for name, p in (("aware", aware), ("agnostic", self.agnostic), ("nominal_aware", nominal)):
             if name in out:
                 out[name].update(planned_peak_force=p.peak_force, objective=float(p.objective),
-                                 contact_duration=p.contact_duration, plan_status=p.status)
+                                 contact_duration=p.contact_duration, plan_status=p.status,
+                                 alpha={str(k): v for k, v in p.alpha.items()},
+                                 max_acceleration=float(np.max(np.abs(p.traj["cdd"]))))
         if selection is not None:
             out["selection"] = selection
             out["robust_gain"] = out["aware"]["success_rate"] - out.get("nominal_aware", out["aware"])["success_rate"]

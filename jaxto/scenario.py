@@ -13,7 +13,7 @@ from pathlib import Path
 
 import jax.numpy as jnp
 
-from . import body
+from . import body, robust
 from .phases import CONTACT, FREE, Phase, Structure
 from .validate import SCHEMA, ScenarioError, entries, check_params, check_raw  # noqa: F401 (ScenarioError re-exported)
 
@@ -90,8 +90,10 @@ def parse(raw: dict):
     rigid, extra = body.parse(d, dim)
     for sect, table in extra.items():
         params[sect].update(table)
-    structure = Structure(phases=phases, dim=dim, method=d["method"],
-                          goal_velocity="velocity" in goal, goal_position="position" in goal, body=rigid)
+    robust_static, robust_params = robust.parse(d)
+    params.update(robust_params)
+    structure = Structure(phases=phases, dim=dim, method=d["method"], goal_velocity="velocity" in goal,
+                          goal_position="position" in goal, body=rigid, robust=robust_static)
     table = checked["desired"]
     params["force"]["desired"] = [float(table[s] if table else d["force"]["desired"]) for s in checked["stages"]]
     check_params(params, structure)

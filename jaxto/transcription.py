@@ -10,7 +10,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import guess, models
+from . import guess, models, robust
 from .phases import CONTACT, Structure
 
 FIELDS = ("y", "yd", "c", "cd", "cdd", "f", "fd")
@@ -144,13 +144,13 @@ class Transcription:
         rows += [("non-penetration", -models.signed_distance(c[j], y[j], params))]
         j = self._contact_knot
         fn = f[j] @ nrm
-        rows += [("pushing force", -fn), ("max force", fn - rob["max_force"])]
+        rows += [("pushing force", -fn), ("max force", fn - rob["max_force"] * robust.limit_scale(self.s, params))]
         t = models.tangents(nrm)
         if t.shape[0]:
             ft = f[j] @ t.T                                          # (k, ν-1)
             signs = jnp.asarray(_sign_patterns(t.shape[0]))          # (2^(ν-1), ν-1)
             rows += [("friction pyramid", ft @ signs.T - models.MU_CONTACT * fn[:, None])]
-        return rows
+        return rows + robust.ineq_rows(self, z, params)
 
     def row_labels(self, params):
         """Group name of every row of eq and ineq and of every bounded variable (solver option row_labels)."""
@@ -175,8 +175,9 @@ class Transcription:
         lo, hi = -inf, inf
         rob = params["robot"]
         ci, ai = FIELDS.index("c"), FIELDS.index("cdd")
-        lo = lo.at[:, ci].set(rob["workspace_lo"]).at[:, ai].set(-rob["max_acceleration"])
-        hi = hi.at[:, ci].set(rob["workspace_hi"]).at[:, ai].set(rob["max_acceleration"])
+        amax = rob["max_acceleration"] * robust.limit_scale(s, params)
+        lo = lo.at[:, ci].set(rob["workspace_lo"]).at[:, ai].set(-amax)
+        hi = hi.at[:, ci].set(rob["workspace_hi"]).at[:, ai].set(amax)
         t, fa = params["timing"]["dt"], params["force"]["alpha"]
         na = len(s.stages)
         lower = jnp.concatenate([lo.ravel(), jnp.full(s.n_phases, t[0]), jnp.full(na, fa[0])])

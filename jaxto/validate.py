@@ -33,7 +33,7 @@ SCHEMA = {
     "timing": {"dt": ("interval", "positive")},
     "cost": {k: ("scalar", "nonneg") for k in ("alpha", "acceleration", "force", "duration")},
 }
-TOP = ("method", "dimension", *SCHEMA, "phase")
+TOP = ("method", "dimension", *SCHEMA, "phase", "robust")
 PHASE_KEYS = ("mode", "stage", "knots")
 REQUIRED = {"initial.position": "the object's initial position", "initial.velocity": "the object's initial velocity",
             "initial.ee_position": "the end-effector's start", "robot.workspace_lo": "the workspace box",
@@ -197,6 +197,7 @@ def check_raw(raw) -> dict:
         fail("goal", "missing: give goal.velocity and/or goal.position")
     validate_body.check_raw(raw, dim)
     stages = _phases(raw.get("phase", _NOTHING))
+    robust.check_raw(raw)
     desired = raw.get("force", {}).get("desired")
     return {"stages": stages, "desired": _stage_keys(desired, stages) if isinstance(desired, dict) else None}
 
@@ -249,6 +250,8 @@ def check_params(params, structure) -> None:
                  f"[{lo[i]:g}, {hi[i]:g}]", float(c0[i]))
     if getattr(structure, "body", None) is not None:
         validate_body.check_params(params, structure)
+    if getattr(structure, "robust", None) is not None:
+        robust.check_params(params, structure)
 
 
-from . import validate_body  # noqa: E402 (it builds on the helpers above)
+from . import robust, validate_body  # noqa: E402 (they build on the helpers above)

@@ -1,5 +1,5 @@
 """`jaxto robustness FILE_OR_NAME --samples N --spread S... [--seed N] [--engine c|mjx] [--playback P]
-[--robust none|upper|select] [--robot floating|arm] [--json] [--out DIR] [--devices N|all]`.
+[--robust none|upper|select|formulation] [--robot floating|arm] [--json] [--out DIR] [--devices N|all]`.
 
 Plans for the scenario's (estimated) velocity and simulates true velocities ẏ_est (1 + ε), ε over
 ±S, for the impact-aware plan, the impact-agnostic plan and compliance-only. Several spreads
@@ -29,8 +29,9 @@ def add_arguments(p):
     p.add_argument("--playback", choices=PLAYBACKS, default="time",
                    help="time: the plan's clock; trigger: contact stage from the measured contact; "
                         "progress: the plan indexed by the object's measured progress (see README)")
-    p.add_argument("--robust", choices=("none", "upper", "select"), default="none",
-                   help="upper: plan for the top of the spread; select: best of candidate plans by batched evaluation")
+    p.add_argument("--robust", choices=("none", "upper", "select", "formulation"), default="none",
+                   help="upper: plan for the top of the spread; select: best of candidate plans by batched evaluation; "
+                        "formulation: plan with the [robust] constraints over the spread (scaled limits)")
     p.add_argument("--candidates", type=int, default=5, metavar="K", help="--robust select: plans over the spread")
     p.add_argument("--hold", type=float, default=0.5, metavar="SECONDS", help="simulated time after the plan")
     p.add_argument("--chunk", type=int, default=0, metavar="B", help="MJX rollouts per batch (default 4096 GPU, 64 CPU)")
@@ -90,6 +91,8 @@ def human(s) -> str:
             lines.append(f"  {m:14s} success {r['success_rate']:.2f}  contact lost {r['contact_lost_rate']:.2f}  "
                          f"halted {r['halted_rate']:.2f}  peak force p50 {f['p50']:.1f} / p95 {f['p95']:.1f} / max {f['max']:.1f} N")
     if "robust_gain" in s:
-        lines.append(f"  robust option planned for {s['selection']['planned_for']:+.3f}: "
+        within = s["selection"].get("velocity_interval")
+        lines.append(f"  robust option planned for {s['selection']['planned_for']:+.3f}"
+                     + (f" over speeds × [{within[0]:.3f}, {within[1]:.3f}]" if within else "") + ": "
                      f"success gain {s['robust_gain']:+.2f} over the nominal plan")
     return "\n".join(lines)
