@@ -7,9 +7,10 @@ position is tracked at 100 Hz with noise σ; when the window closes its motion i
 (K = 10 N/m, critically damped: the paper's K = 10, λ = 1) runs on the same rollout batch, from the
 same state. `--replan HZ` re-estimates and re-plans during the approach (jaxto.replanning).
 
-Robots: `ROBOTS` maps a name to how sims builds its scene and steps it; "point" is the
-end-effector body of sims.scene. Another robot (an arm in sims with the same stepper interface)
-is one more entry.
+Robots: `ROBOTS` maps a name to how sims builds its scene and steps it; "point" (alias "floating")
+is the end-effector body of sims.scene; "arm" the 7-joint LWR of sims.arm (C engine only: its MJX
+compile is too slow on CPU), fed the same Cartesian references through IK (ArmScene.adapt), its
+contact latched from the tool's force sensor at 100 Hz.
 """
 from __future__ import annotations
 
@@ -31,7 +32,7 @@ PAPER_SPEEDS = (0.66, 0.88)
 
 class Robot(NamedTuple):
     scene: Callable          # (params, rolling_friction) -> scene
-    steppers: dict           # engine -> (scene, qpos0 (B, nq), qvel0 (B, nv), segment) -> stepper
+    steppers: dict           # engine -> (scene, qpos0 (B, nq), qvel0 (B, nv), segment) -> stepper; the first: default
 
 
 def _point_scene(params, friction):
@@ -39,12 +40,30 @@ def _point_scene(params, friction):
                           half_size=float(params["object"]["half_size"]), rolling_friction=float(friction))
 
 
-ROBOTS = {"point": Robot(_point_scene, {"mjx": stepping.MjxStepper,
-                                         "c": lambda sc, q, v, seg: stepping.CStepper(sc, q, v)})}
+def _arm_scene(params, friction):
+    from sims.arm import ArmScene
+    dim = len(params["initial"]["velocity"])
+    if dim != 3:
+        raise scenario.ScenarioError(f"--robot arm: needs dimension = 3 (got {dim})")
+    return ArmScene(object_mass=float(params["object"]["mass"]), half_size=float(params["object"]["half_size"]),
+                    rolling_friction=float(friction))
 
 
-def check(speeds=(), noise=0.0, replan=0.0, friction=0.0, robot="point", engine="mjx"):
-    """Bad options as ScenarioError naming the flag (exit code 2), before anything is planned."""
+def _arm_c(sc, q, v, seg):
+    from sims.arm_stepping import ArmCStepper
+    return ArmCStepper(sc, q, v)
+
+
+_POINT = Robot(_point_scene, {"mjx": stepping.MjxStepper, "c": lambda sc, q, v, seg: stepping.CStepper(sc, q, v)})
+ROBOTS = {"point": _POINT, "floating": _POINT, "arm": Robot(_arm_scene, {"c": _arm_c})}
+
+
+def default_engine(robot):
+    return next(iter(ROBOTS[robot].steppers))
+
+
+def check(speeds=(), noise=0.0, replan=0.0, friction=0.0, robot="point", engine=None):
+    """Bad options as ScenarioError naming the flag (exit code 2), before anything is planned (engine None: the robot's default)."""
     for v in speeds:
         if not (np.isfinite(v) and v > 0):
             raise scenario.ScenarioError(f"--speed: must be a positive number of m/s (got {v})")
@@ -57,18 +76,25 @@ def check(speeds=(), noise=0.0, replan=0.0, friction=0.0, robot="point", engine=
         raise scenario.ScenarioError(f"--friction: must not be negative (got {friction})")
     if robot not in ROBOTS:
         raise scenario.ScenarioError(f"--robot: one of {sorted(ROBOTS)} (got {robot!r})")
+    if engine is None:
+        return
     if engine not in ENGINES:
         raise scenario.ScenarioError(f"--engine: one of {ENGINES} (got {engine!r})")
+    if engine not in ROBOTS[robot].steppers:
+        raise scenario.ScenarioError(f"--engine {engine}: not available for --robot {robot} "
+                                     f"(one of {sorted(ROBOTS[robot].steppers)})")
 
 
 class Experiment:
     """The pipeline of one scenario, robot and engine; planner and estimator compiled (warm) at construction."""
 
-    def __init__(self, source="halt", robot="point", engine="mjx", friction=FRICTION, duration=DURATION,
+    def __init__(self, source="halt", robot="point", engine=None, friction=FRICTION, duration=DURATION,
                  log=lambda m: None):
+        if engine is None and robot in ROBOTS:
+            engine = default_engine(robot)
         check(friction=friction, robot=robot, engine=engine)
         self.structure, self.params = scenario.load(source)
-        self.robot, self.engine, self.log = ROBOTS[robot], engine, log
+        self.robot, self.robot_name, self.engine, self.log = ROBOTS[robot], robot, engine, log
         self.scene = self.robot.scene(self.params, friction)
         self.planning = Planning(self.structure, self.params)
         self.pipelines = {}
@@ -114,11 +140,14 @@ class Experiment:
                    "plan_status": first.status, "estimated_friction": est.friction, "noise": float(noise),
                    "replan_hz": float(replan), "plans": len(plans),
                    "replan_latency_ms": [1e3 * (a + b) for a, b, _ in out.latency[1:]],
-                   "diverged": bool(m["diverged"][0]), "engine": self.engine}
+                   "diverged": bool(m["diverged"][0]), "engine": self.engine, "robot": self.robot_name}
+        if out.sensed is not None:       # the tool's force sensor at 100 Hz (the arm)
+            summary["sensor_peak_force"], summary["baseline_sensor_peak_force"] = (
+                float(out.sensed[i][:, 1].max(initial=0.0)) for i in (0, 1))
         u = self.pipeline().u
         curves = {"time": out.time, "force": out.trace.force[0], "baseline_force": out.trace.force[1],
                   "planned_force": np.asarray(out.refs[0].fn, np.float64),
-                  "object": out.trace.y[0] @ u, "ee": out.trace.c[0] @ u,
+                  "object": out.trace.y[0] @ u, "object_velocity": out.trace.yd[0] @ u, "ee": out.trace.c[0] @ u,
                   "object_face": out.trace.y[0] @ u + self.scene.half_size,
                   "sample_time": out.samples[0][0], "sample_object": out.samples[0][1] @ u}
         return summary, curves

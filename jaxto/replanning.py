@@ -121,6 +121,7 @@ class Outcome(NamedTuple):
     latency: list                # per planning call: (fit seconds, solve seconds, members planned)
     attempts: list               # per plan computed: (member, time it would take over, status, SQP iterations)
     refs: list                   # per member: the final Reference
+    sensed: list = None          # per member: the tool's force sensor readings (time, n·f), if the robot has one
 
 
 class Pipeline:
@@ -148,8 +149,8 @@ class Pipeline:
         B, n, mass = len(members), -self.u, sc.object_mass
         q0, v0 = self.start_state(speed)
         stepper = self.make_stepper(sc, np.tile(q0, (B, 1)), np.tile(v0, (B, 1)), seg)
-        hold = stream.hold(self.c0, n, mass, dt, T, ee_mass=sc.ee_mass)
-        comp = controller.compliance(self.c0, COMPLIANCE_STIFFNESS, mass, n, T)
+        hold = sc.adapt(stream.hold(self.c0, n, mass, dt, T, ee_mass=sc.ee_mass))     # adapt: the arm's joint rows
+        comp = sc.adapt(controller.compliance(self.c0, COMPLIANCE_STIFFNESS, mass, n, T))
         refs = [comp if m.kind == "compliance" else hold for m in members]
         aware = [b for b, m in enumerate(members) if m.kind == "aware"]
         rngs = [np.random.default_rng([seed, b]) for b in range(B)]
@@ -216,4 +217,5 @@ class Pipeline:
         progress.close()
         trace = Trace(*(np.concatenate([p[i] for p in parts], axis=1) for i in range(5)))
         samples = [(np.asarray(t), np.asarray(y)) for t, y in samples]
-        return Outcome(trace, (np.arange(T) + 1) * dt, samples, estimates, plans, latency, attempts, refs)
+        sensed = [np.asarray(r).reshape(-1, 2) for r in stepper.sensed] if hasattr(stepper, "sensed") else None
+        return Outcome(trace, (np.arange(T) + 1) * dt, samples, estimates, plans, latency, attempts, refs, sensed)

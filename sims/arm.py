@@ -67,6 +67,7 @@ class ArmScene:
     tip_radius: float = 0.01
     timestep: float = 5e-4
     solref: tuple = (0.002, 1.0)
+    rolling_friction: float = 0.0   # μ_r of the object on the table (sims.friction, applied by the rollouts)
     robot: str = "arm"
 
     def __post_init__(self):

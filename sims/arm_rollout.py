@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 from mujoco import mjx
 
-from . import arm, arm_controller, c_engine, controller
+from . import arm, arm_controller, c_engine, controller, friction
 from .arm_controller import CONTROL_PERIOD, ArmReference
 from .rollout import Trace, _f32, contact_normal_force
 
@@ -64,6 +64,9 @@ def make_rollout(scene, playback="time", batch=jax.vmap):
 
             def physics(d, _):
                 y, yd = d.qpos[:NO], d.qvel[:NO]
+                if scene.rolling_friction > 0:
+                    fr = friction.force(jnp, yd, scene.rolling_friction, scene.object_mass)
+                    d = d.replace(qfrc_applied=d.qfrc_applied.at[:NO].set(fr.astype(jnp.float32)))
                 d = mjx.step(mx, d)
                 return d, (y, yd, d.site_xpos[site] + r * n, contact_normal_force(d, n))
 
@@ -86,6 +89,38 @@ def make_rollout(scene, playback="time", batch=jax.vmap):
     return rollout
 
 
+def c_tick(m, d, scene, ref: ArmReference, clock, k, playback, y_start, sense, work):
+    """One control tick at step k in the C engine: MuJoCo's forward pass, the tool's sensor read when `sense`
+    (100 Hz) and the latch, the playback clock, the torques into d.ctrl (held until the next tick).
+
+    work: (jacp, jacr, M) buffers. Returns (clock, the sensed n·f or None)."""
+    jacp, jacr, M = work
+    site, n, dt = m.site("ft").id, ref.normal, scene.timestep
+    mujoco.mj_forward(m, d)
+    rot, tip = d.site_xmat[site].reshape(3, 3), d.site_xpos[site] + scene.tip_radius * n
+    fs = None
+    if sense:
+        fs = arm_controller.sensed_force(np, rot, d.sensordata[:3], d.sensordata[3:6], n)
+        clock = controller.latch(np, playback, ref, clock, k * dt, tip, fs, dt)
+    clock = controller.sense(np, playback, ref, clock, k, dt, -n @ (d.qpos[:NO] - y_start))
+    row = arm_controller.row_at(np, ref, clock, k * dt, dt)
+    mujoco.mj_jacSite(m, d, jacp, jacr, site)
+    mujoco.mj_fullM(m, d, M)
+    d.ctrl[:] = arm_controller.torque(np, row, tip, jacp[:, NO:], jacr[:, NO:], rot[:, 2], d.qpos[NO:],
+                                      d.qvel[NO:], d.qfrc_bias[NO:], M[NO:, NO:], clock.latched)
+    return clock, fs
+
+
+def apply_friction(scene, d):
+    """The object's rolling friction (sims.friction) on its slide joints, before a C-engine step."""
+    if scene.rolling_friction > 0:
+        d.qfrc_applied[:NO] = friction.force(np, d.qvel[:NO], scene.rolling_friction, scene.object_mass)
+
+
+def work_buffers(m):
+    return np.zeros((3, m.nv)), np.zeros((3, m.nv)), np.zeros((m.nv, m.nv))
+
+
 def run_one(scene, ref: ArmReference, qpos0, qvel0, playback="time", record=None) -> Trace:
     """One rollout in float64. record: a dict that receives the sensed force and tick times (for checks)."""
     m = _model(scene)
@@ -98,25 +133,17 @@ def run_one(scene, ref: ArmReference, qpos0, qvel0, playback="time", record=None
     steps = len(ref.fn)
     y, yd, c = (np.zeros((steps, NO)) for _ in range(3))
     force = np.zeros(steps)
-    jacp, jacr, M = np.zeros((3, m.nv)), np.zeros((3, m.nv)), np.zeros((m.nv, m.nv))
+    work = work_buffers(m)
     clock = controller.start_clock(np, 3)
     y_start = np.array(d.qpos[:NO])
     sensed = []
     for k in range(steps):
         if k % per == 0:
-            mujoco.mj_forward(m, d)
-            rot, tip = d.site_xmat[site].reshape(3, 3), d.site_xpos[site] + r * n
-            if (k // per) % every == 0:
-                fs = arm_controller.sensed_force(np, rot, d.sensordata[:3], d.sensordata[3:6], n)
+            clock, fs = c_tick(m, d, scene, ref, clock, k, playback, y_start, (k // per) % every == 0, work)
+            if fs is not None:
                 sensed.append((k * dt, fs, c_engine.contact_normal_force(d, n)))
-                clock = controller.latch(np, playback, ref, clock, k * dt, tip, fs, dt)
-            clock = controller.sense(np, playback, ref, clock, k, dt, -n @ (d.qpos[:NO] - y_start))
-            row = arm_controller.row_at(np, ref, clock, k * dt, dt)
-            mujoco.mj_jacSite(m, d, jacp, jacr, site)
-            mujoco.mj_fullM(m, d, M)
-            d.ctrl[:] = arm_controller.torque(np, row, tip, jacp[:, NO:], jacr[:, NO:], rot[:, 2], d.qpos[NO:],
-                                              d.qvel[NO:], d.qfrc_bias[NO:], M[NO:, NO:], clock.latched)
         y[k], yd[k] = d.qpos[:NO], d.qvel[:NO]
+        apply_friction(scene, d)
         mujoco.mj_step(m, d)
         c[k], force[k] = d.site_xpos[site] + r * n, c_engine.contact_normal_force(d, n)
     if record is not None:

@@ -6,7 +6,8 @@ streaming rate (the paper: 200 Hz) and interpolates linearly between the samples
 impedance controller running faster than its set-points does. `splice` switches to a newer
 plan from a step on, blending the rows over a short window so that the command has no jump
 (a re-plan starts from the old reference's position and velocity at the switch, so that only
-accelerations and forces need the blend).
+accelerations and forces need the blend). Every per-row field is streamed and blended alike, the
+joint rows of an arm's reference (sims.arm_controller.ArmReference) included.
 """
 from __future__ import annotations
 
@@ -16,6 +17,11 @@ from .controller import Reference, playback
 
 STREAM_RATE = 200.0    # Hz (the paper's control rate)
 BLEND = 0.02           # s: the window over which a newer plan takes over
+ROWS = ("c", "cd", "cdd", "fn", "stiffness", "damping", "q", "qd", "qdd")   # per-row fields (the arm adds q, q̇, q̈)
+
+
+def _rows(ref):
+    return [f for f in ROWS if f in ref._fields]
 
 
 def hold(c, normal, mass, timestep, steps, k_free=5000.0, ee_mass=2.0) -> Reference:
@@ -41,8 +47,7 @@ def stream(ref: Reference, timestep, rate=STREAM_RATE) -> Reference:
             return np.interp(k, at, a[at]).astype(a.dtype)
         return np.stack([np.interp(k, at, a[at, j]) for j in range(a.shape[1])], 1).astype(a.dtype)
 
-    return ref._replace(c=lin(ref.c), cd=lin(ref.cd), cdd=lin(ref.cdd), fn=lin(ref.fn),
-                        stiffness=lin(ref.stiffness), damping=lin(ref.damping))
+    return ref._replace(**{f: lin(getattr(ref, f)) for f in _rows(ref)})
 
 
 def splice(old: Reference, new: Reference, k, timestep, blend=BLEND) -> Reference:
@@ -58,5 +63,4 @@ def splice(old: Reference, new: Reference, k, timestep, blend=BLEND) -> Referenc
         ww = w if a.ndim == 1 else w[:, None]
         return (1 - ww) * a + ww * b
 
-    return new._replace(c=mix(old.c, new.c), cd=mix(old.cd, new.cd), cdd=mix(old.cdd, new.cdd), fn=mix(old.fn, new.fn),
-                        stiffness=mix(old.stiffness, new.stiffness), damping=mix(old.damping, new.damping))
+    return new._replace(**{f: mix(getattr(old, f), getattr(new, f)) for f in _rows(new)})

@@ -1,4 +1,4 @@
-"""`jaxto experiment FILE_OR_NAME [--speed V...] [--noise SIGMA] [--replan HZ] [--json] [--out DIR]`.
+"""`jaxto experiment FILE_OR_NAME [--speed V...] [--noise SIGMA] [--replan HZ] [--robot point|arm] [--engine mjx|c] [--json] [--out DIR]`.
 
 The paper's robot experiment in simulation: the object is tracked at 100 Hz (noise σ), its motion
 fitted with rolling friction, the plan computed (osqp Planner, warm) for its predicted state and
@@ -26,8 +26,11 @@ def add_arguments(p):
     p.add_argument("--noise", type=float, metavar="SIGMA", help="σ of the tracked positions, m (default 0.001)")
     p.add_argument("--replan", type=float, default=0.0, metavar="HZ", help="re-plan during the approach at HZ (0: open loop)")
     p.add_argument("--friction", type=float, metavar="MU", help="the object's true rolling friction μ_r (default 0.005)")
-    p.add_argument("--robot", default="point", help="the simulated robot (point: the end-effector body of sims.scene)")
-    p.add_argument("--engine", choices=("mjx", "c"), help="MJX (default for runs) or MuJoCo's C engine (default for --spread)")
+    p.add_argument("--robot", default="point",
+                   help="the simulated robot: point (alias floating; the end-effector body of sims.scene) or arm "
+                        "(the 7-joint LWR of sims.arm, through IK and its Cartesian impedance controller; C engine)")
+    p.add_argument("--engine", choices=("mjx", "c"),
+                   help="MJX (default for point runs) or MuJoCo's C engine (default for --spread and for the arm)")
     p.add_argument("--seed", type=int, default=0, help="seed of the tracking noise")
     p.add_argument("--duration", type=float, default=3.0, metavar="SECONDS", help="simulated time per run")
     p.add_argument("--spread", type=float, nargs="+", metavar="S",
@@ -49,7 +52,9 @@ def run(args) -> int:
     args.friction = experiment.FRICTION if args.friction is None else args.friction
     if args.out and os.path.exists(args.out) and not os.path.isdir(args.out):
         raise ScenarioError(f"--out {args.out}: exists and is not a folder")
-    experiment.check(args.speed, args.noise, args.replan, args.friction, args.robot, args.engine or "mjx")
+    experiment.check(robot=args.robot, engine=args.engine)
+    engine = args.engine or ("c" if args.spread is not None else experiment.default_engine(args.robot))
+    experiment.check(args.speed, args.noise, args.replan, args.friction, args.robot, engine)
     if not args.duration > 0:
         raise ScenarioError(f"--duration: must be positive (got {args.duration})")
     if args.spread is not None:
@@ -59,7 +64,6 @@ def run(args) -> int:
             robustness.epsilons(args.samples, s)
     t0 = time.perf_counter()
     log = lambda msg: print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)  # noqa: E731
-    engine = args.engine or ("c" if args.spread is not None else "mjx")
     ex = experiment.Experiment(args.scenario, args.robot, engine, args.friction, args.duration, log)
     if args.spread is not None:
         summaries, rows = [], []

@@ -1,0 +1,72 @@
+"""`jaxto experiment --robot arm`: the pipeline on the 7-joint arm (C engine), and its segment stepper against the
+arm's one-shot rollout."""
+import numpy as np
+import pytest
+
+from jaxto import cli, experiment
+from sims import arm_rollout, friction, stream
+from sims.arm import ArmScene
+from sims.arm_stepping import ArmCStepper
+
+U = np.array([0.0, 1.0, 0.0])
+FIELDS = ("speed", "r2", "estimated_velocity", "latency_ms", "peak_force", "baseline_peak_force", "ratio",
+          "contact_lost", "halted")
+
+
+@pytest.fixture(scope="module")
+def arm_run():
+    ex = experiment.Experiment("halt", robot="arm", engine="c")
+    summary, curves = ex.run(0.66, noise=0.0)      # σ = 0: the open-loop plan meets the object as planned
+    return ex, summary, curves
+
+
+def test_the_arm_pipeline_halts_at_066_with_the_json_fields_of_the_point_robot(arm_run):
+    _, s, _ = arm_run
+    assert set(FIELDS) <= set(s) and s["robot"] == "arm" and s["engine"] == "c"
+    assert s["plan_status"] == "converged" and not s["diverged"]
+    assert not s["contact_lost"] and s["halted"] and not s["baseline_halted"]
+    assert s["ratio"] >= 5 and s["ratio"] == pytest.approx(s["baseline_peak_force"] / s["peak_force"])
+    assert abs(s["peak_force"] - s["planned_peak_force"]) <= 0.1 * s["planned_peak_force"]
+    # the tool's force sensor at 100 Hz (less the tip's inertia) against MuJoCo's contact solution, on a smooth force
+    assert s["sensor_peak_force"] == pytest.approx(s["peak_force"], rel=0.02)
+
+
+def test_the_arm_run_conserves_momentum(arm_run):
+    ex, s, c = arm_run
+    dt, mass, mu = ex.scene.timestep, ex.scene.object_mass, ex.scene.rolling_friction
+    v0 = ex.pipeline().start_state(s["speed"])[1][:3] @ U          # the object entering the window (float32)
+    v = np.concatenate([[v0], c["object_velocity"]])               # along the motion; rows after each step
+    drag = np.array([friction.force(np, w, mu, mass) for w in v[:-1]])   # on the velocity before each step
+    contact = -c["force"].sum() * dt                                 # n·f pushes against the motion
+    assert c["force"].max() > 10 and v[-1] < 0.02
+    # to MuJoCo's constraint-solver tolerance (its efc_force is exact only at convergence: 3e-7 N s here, one step)
+    assert abs(mass * (v[-1] - v[0]) - (contact + drag.sum() * dt)) <= 1e-6 * mass * v0
+
+
+def test_the_segment_stepper_replays_the_one_shot_rollout(arm_run):
+    ex = arm_run[0]
+    sc = ArmScene(rolling_friction=0.01)
+    steps, rows = ex.pipeline().steps, 600                 # IK over the pipeline's row count: compiled once
+    ref = sc.adapt(stream.hold(0.5 * U, -U, sc.object_mass, sc.timestep, steps, ee_mass=sc.ee_mass))
+    ref = ref._replace(**{f: getattr(ref, f)[:rows] for f in stream.ROWS})
+    q0, v0 = sc.initial_state(0.36 * U, 0.3 * U, 0.5 * U, -U)          # the face meets the held tip after ~0.15 s
+    record = {}
+    one = arm_rollout.run_one(sc, ref, q0, v0, record=record)
+    st = ArmCStepper(sc, q0[None], v0[None])
+    parts = [st.advance([ref], n) for n in (190, 230, 180)]          # segments across control ticks
+    y, yd, c, force = (np.concatenate([p[i][0] for p in parts]) for i in (0, 1, 2, 4))
+    np.testing.assert_allclose(y[:-1], one.y[1:], atol=1e-12)         # run_one records before a step, the stepper after
+    np.testing.assert_allclose(c[:-1], one.c[1:], atol=1e-12)
+    np.testing.assert_allclose(force, one.force, atol=1e-9)
+    np.testing.assert_allclose(np.asarray(st.sensed[0]), record["sensed"][:, :2], atol=1e-9)
+    assert st.latched[0] and force.max() > 50                             # an unplanned impact on the stiff hold
+    before = np.vstack([v0[None, :3], yd[:-1]])
+    impulse = sum(friction.force(np, w, 0.01, sc.object_mass) for w in before) * sc.timestep - force.sum() * sc.timestep * U
+    np.testing.assert_allclose(sc.object_mass * (yd[-1] - v0[:3]), impulse, atol=1e-6 * sc.object_mass * 0.3)
+
+
+@pytest.mark.parametrize("flags, named", [(["--robot", "humanoid"], "--robot"),
+                                          (["--robot", "arm", "--engine", "mjx"], "--engine")])
+def test_bad_robot_or_engine_exits_2_naming_the_flag(capsys, flags, named):
+    assert cli.main(["experiment", "halt", *flags]) == 2
+    assert named in capsys.readouterr().err
