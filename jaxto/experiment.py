@@ -89,14 +89,15 @@ class Experiment:
     """The pipeline of one scenario, robot and engine; planner and estimator compiled (warm) at construction."""
 
     def __init__(self, source="halt", robot="point", engine=None, friction=FRICTION, duration=DURATION,
-                 log=lambda m: None):
+                 log=lambda m: None, planner=None):
+        """planner: an osqp Planner of the scenario's structure to share (replanning.Planning)."""
         if engine is None and robot in ROBOTS:
             engine = default_engine(robot)
         check(friction=friction, robot=robot, engine=engine)
         self.structure, self.params = scenario.load(source)
         self.robot, self.robot_name, self.engine, self.log = ROBOTS[robot], robot, engine, log
         self.scene = self.robot.scene(self.params, friction)
-        self.planning = Planning(self.structure, self.params)
+        self.planning = Planning(self.structure, self.params, planner=planner)
         self.pipelines = {}
         self.duration = duration
         self.warm_up()

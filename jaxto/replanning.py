@@ -22,6 +22,7 @@ compiles once.
 """
 from __future__ import annotations
 
+import copy
 import sys
 import time
 from typing import NamedTuple
@@ -58,13 +59,17 @@ class Planning:
     """Plan a list of tasks from the default guess or from given x: one jitted, vmapped JitPlanner call
     (qp="jax": for GPU / vmap) or the osqp Planner task by task (qp="osqp": the fast one on CPU)."""
 
-    def __init__(self, structure, params, qp="osqp"):
+    def __init__(self, structure, params, qp="osqp", planner=None):
+        """planner: an osqp Planner of this structure to share (its compiled NLP), run at MAX_ITERATIONS here."""
         if qp not in QPS:
             raise ValueError(f"qp: one of {QPS} (got {qp!r})")
         self.structure, self.qp = structure, qp
         self.batched = qp == "jax"
+        if planner is not None and (qp != "osqp" or planner.qp != "osqp" or planner.structure != structure):
+            raise ValueError("planner: an osqp Planner of the same structure, for qp='osqp'")
         if qp == "osqp":
-            self.planner = Planner(structure, params, {"max_iterations": MAX_ITERATIONS})
+            self.planner = copy.copy(planner) if planner else Planner(structure, params)
+            self.planner.options = {**self.planner.options, "max_iterations": MAX_ITERATIONS}
             return
         self.jp = JitPlanner(structure, params, {"max_iterations": MAX_ITERATIONS})
         tr = self.jp.tr
