@@ -43,12 +43,32 @@ def test_the_arm_run_conserves_momentum(arm_run):
     assert abs(mass * (v[-1] - v[0]) - (contact + drag.sum() * dt)) <= 1e-6 * mass * v0
 
 
-def test_the_segment_stepper_replays_the_one_shot_rollout(arm_run):
-    ex = arm_run[0]
+@pytest.fixture(scope="module")
+def arm_hold(arm_run):
+    """(scene with friction, the arm's hold at c0 over the pipeline's row count: IK compiled once)."""
     sc = ArmScene(rolling_friction=0.01)
-    steps, rows = ex.pipeline().steps, 600                 # IK over the pipeline's row count: compiled once
-    ref = sc.adapt(stream.hold(0.5 * U, -U, sc.object_mass, sc.timestep, steps, ee_mass=sc.ee_mass))
-    ref = ref._replace(**{f: getattr(ref, f)[:rows] for f in stream.ROWS})
+    return sc, sc.adapt(stream.hold(0.5 * U, -U, sc.object_mass, sc.timestep, arm_run[0].pipeline().steps,
+                                    ee_mass=sc.ee_mass))
+
+
+def test_streaming_and_splicing_carry_the_joint_rows(arm_hold):
+    sc, a = arm_hold
+    t = np.arange(len(a.fn)) * sc.timestep
+    b = a._replace(q=a.q + 0.05 * np.sin(9 * t)[:, None].astype(np.float32))
+    s = stream.stream(b, sc.timestep)
+    np.testing.assert_allclose(s.q[::10], b.q[::10])                       # the 200 Hz samples pass through
+    np.testing.assert_allclose(s.q[5:-10:10], 0.5 * (b.q[0:-10:10] + b.q[10::10]), atol=1e-6)   # linear between
+    k, blend = 300, int(round(stream.BLEND / sc.timestep))
+    sp = stream.splice(a, s, k, sc.timestep)
+    np.testing.assert_array_equal(sp.q[:k + 1], a.q[:k + 1])
+    np.testing.assert_allclose(sp.q[k + blend:], s.q[k + blend:])
+    w = ((np.arange(k, k + blend) - k) / blend)[:, None]
+    np.testing.assert_allclose(sp.q[k:k + blend], (1 - w) * a.q[k:k + blend] + w * s.q[k:k + blend], atol=1e-6)
+
+
+def test_the_segment_stepper_replays_the_one_shot_rollout(arm_hold):
+    sc, ref = arm_hold
+    ref = ref._replace(**{f: getattr(ref, f)[:600] for f in stream.ROWS})
     q0, v0 = sc.initial_state(0.36 * U, 0.3 * U, 0.5 * U, -U)          # the face meets the held tip after ~0.15 s
     record = {}
     one = arm_rollout.run_one(sc, ref, q0, v0, record=record)
