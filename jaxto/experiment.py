@@ -8,9 +8,9 @@ position is tracked at 100 Hz with noise σ; when the window closes its motion i
 same state. `--replan HZ` re-estimates and re-plans during the approach (jaxto.replanning).
 
 Robots: `ROBOTS` maps a name to how sims builds its scene and steps it; "point" (alias "floating")
-is the end-effector body of sims.scene; "arm" the 7-joint LWR of sims.arm (C engine only: its MJX
-compile is too slow on CPU), fed the same Cartesian references through IK (ArmScene.adapt), its
-contact latched from the tool's force sensor at 100 Hz.
+is the end-effector body of sims.scene; "arm" the 7-joint LWR of sims.arm (C engine by default: its
+MJX stepper compiles and runs slowly on CPU), fed the same Cartesian references through IK
+(ArmScene.adapt), its contact latched from the tool's force sensor at 100 Hz.
 """
 from __future__ import annotations
 
@@ -54,8 +54,13 @@ def _arm_c(sc, q, v, seg):
     return ArmCStepper(sc, q, v)
 
 
+def _arm_mjx(sc, q, v, seg):
+    from sims.arm_stepping import ArmMjxStepper
+    return ArmMjxStepper(sc, q, v, seg)
+
+
 _POINT = Robot(_point_scene, {"mjx": stepping.MjxStepper, "c": lambda sc, q, v, seg: stepping.CStepper(sc, q, v)})
-ROBOTS = {"point": _POINT, "floating": _POINT, "arm": Robot(_arm_scene, {"c": _arm_c})}
+ROBOTS = {"point": _POINT, "floating": _POINT, "arm": Robot(_arm_scene, {"c": _arm_c, "mjx": _arm_mjx})}
 
 
 def default_engine(robot):

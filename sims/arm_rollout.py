@@ -34,14 +34,42 @@ def _model(scene) -> mujoco.MjModel:
     return scene.model()
 
 
+def mjx_tick(mx, m, scene, playback, ref: ArmReference, d, clock, j, y_start):
+    """One control tick j in MJX: the forward pass, the tool's sensor read every other tick (100 Hz) and the
+    latch, the playback clock, the torques into d.ctrl. Returns (d, clock, the sensed n·f, read or not)."""
+    site, body = m.site("ft").id, m.body("tip").id
+    per, every = _ticks(scene)
+    n, dt, k = ref.normal, scene.timestep, j * per
+    d = mjx.forward(mx, d)
+    rot = d.site_xmat[site]
+    c = d.site_xpos[site] + scene.tip_radius * n
+    fs = arm_controller.sensed_force(jnp, rot, d.sensordata[:3], d.sensordata[3:6], n)
+    read = j % every == 0
+    clock = controller.latch(jnp, playback, ref, clock, k * dt, c, jnp.where(read, fs, 0.0), dt)
+    clock = controller.sense(jnp, playback, ref, clock, k, dt, -n @ (d.qpos[:NO] - y_start))
+    row = arm_controller.row_at(jnp, ref, clock, k * dt, dt)
+    jacp, jacr = mjx.jac(mx, d, d.site_xpos[site], body)
+    tau = arm_controller.torque(jnp, row, c, jacp[NO:].T, jacr[NO:].T, rot[:, 2], d.qpos[NO:], d.qvel[NO:],
+                                d.qfrc_bias[NO:], mjx.full_m(mx, d)[NO:, NO:], clock.latched)
+    return d.replace(ctrl=tau.astype(jnp.float32)), _f32(clock), fs, read
+
+
+def mjx_friction(scene, d):
+    """The object's rolling friction (sims.friction) on its slide joints, before an MJX step."""
+    if scene.rolling_friction <= 0:
+        return d
+    fr = friction.force(jnp, d.qvel[:NO], scene.rolling_friction, scene.object_mass)
+    return d.replace(qfrc_applied=d.qfrc_applied.at[:NO].set(fr.astype(jnp.float32)))
+
+
 def make_rollout(scene, playback="time", batch=jax.vmap):
     """A jitted function (ArmReference batch, qpos0 (B, nq), qvel0 (B, nv)) → Trace batch, played as `playback`."""
     m = _model(scene)
     with jax.enable_x64(False):
         mx = _f32(mjx.put_model(m))
-    site, body = m.site("ft").id, m.body("tip").id
+    site = m.site("ft").id
     r, dt = scene.tip_radius, scene.timestep
-    per, every = _ticks(scene)
+    per, _ = _ticks(scene)
 
     def one(ref: ArmReference, qpos0, qvel0):
         n = ref.normal
@@ -49,29 +77,15 @@ def make_rollout(scene, playback="time", batch=jax.vmap):
 
         def tick(carry, j):
             d, clock = carry
-            k = j * per
-            d = mjx.forward(mx, d)
-            rot = d.site_xmat[site]
-            c = d.site_xpos[site] + r * n
-            fs = arm_controller.sensed_force(jnp, rot, d.sensordata[:3], d.sensordata[3:6], n)
-            clock = controller.latch(jnp, playback, ref, clock, k * dt, c, jnp.where(j % every == 0, fs, 0.0), dt)
-            clock = controller.sense(jnp, playback, ref, clock, k, dt, -n @ (d.qpos[:NO] - qpos0[:NO]))
-            row = arm_controller.row_at(jnp, ref, clock, k * dt, dt)
-            jacp, jacr = mjx.jac(mx, d, d.site_xpos[site], body)
-            tau = arm_controller.torque(jnp, row, c, jacp[NO:].T, jacr[NO:].T, rot[:, 2], d.qpos[NO:], d.qvel[NO:],
-                                        d.qfrc_bias[NO:], mjx.full_m(mx, d)[NO:, NO:], clock.latched)
-            d = d.replace(ctrl=tau.astype(jnp.float32))
+            d, clock, _, _ = mjx_tick(mx, m, scene, playback, ref, d, clock, j, qpos0[:NO])
 
             def physics(d, _):
                 y, yd = d.qpos[:NO], d.qvel[:NO]
-                if scene.rolling_friction > 0:
-                    fr = friction.force(jnp, yd, scene.rolling_friction, scene.object_mass)
-                    d = d.replace(qfrc_applied=d.qfrc_applied.at[:NO].set(fr.astype(jnp.float32)))
-                d = mjx.step(mx, d)
+                d = mjx.step(mx, mjx_friction(scene, d))
                 return d, (y, yd, d.site_xpos[site] + r * n, contact_normal_force(d, n))
 
             d, rows = jax.lax.scan(physics, d, None, length=per)
-            return (d, _f32(clock)), rows
+            return (d, clock), rows
 
         steps = ref.fn.shape[0]
         clock0 = _f32(controller.start_clock(jnp, 3))

@@ -1,5 +1,7 @@
 """`jaxto experiment --robot arm`: the pipeline on the 7-joint arm (C engine), and its segment stepper against the
 arm's one-shot rollout."""
+import importlib.resources
+
 import numpy as np
 import pytest
 
@@ -85,8 +87,18 @@ def test_the_segment_stepper_replays_the_one_shot_rollout(arm_hold):
     np.testing.assert_allclose(sc.object_mass * (yd[-1] - v0[:3]), impulse, atol=1e-6 * sc.object_mass * 0.3)
 
 
-@pytest.mark.parametrize("flags, named", [(["--robot", "humanoid"], "--robot"),
-                                          (["--robot", "arm", "--engine", "mjx"], "--engine")])
-def test_bad_robot_or_engine_exits_2_naming_the_flag(capsys, flags, named):
-    assert cli.main(["experiment", "halt", *flags]) == 2
+def _one_dimensional(tmp_path):
+    raw = (importlib.resources.files("jaxto.scenarios") / "halt.toml").read_text()
+    for a, b in (("dimension = 3", "dimension = 1"), ("[0.0, 0.0, 0.0]", "[0.0]"), ("[0.0, 0.65, 0.0]", "[0.65]"),
+                 ("[0.0, 0.5, 0.0]", "[0.5]"), ("[-0.1, 0.2, -0.1]", "[0.2]"), ("[0.1, 1.0, 0.1]", "[1.0]")):
+        raw = raw.replace(a, b)
+    path = tmp_path / "halt_1d.toml"
+    path.write_text(raw)
+    return str(path)
+
+
+@pytest.mark.parametrize("robot, named", [("humanoid", "--robot"), ("arm", "--robot arm: needs dimension = 3")])
+def test_a_bad_robot_exits_2_naming_the_flag(capsys, tmp_path, robot, named):
+    source = "halt" if robot == "humanoid" else _one_dimensional(tmp_path)
+    assert cli.main(["experiment", source, "--robot", robot, "--speed", "0.66"]) == 2
     assert named in capsys.readouterr().err
