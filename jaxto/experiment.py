@@ -68,7 +68,9 @@ def default_engine(robot):
 
 
 def check(speeds=(), noise=0.0, replan=0.0, friction=0.0, robot="point", engine=None):
-    """Bad options as ScenarioError naming the flag (exit code 2), before anything is planned (engine None: the robot's default)."""
+    """Bad options as ScenarioError naming the flag (exit code 2), before anything is planned.
+
+    engine None: the robot's default (not checked)."""
     for v in speeds:
         if not (np.isfinite(v) and v > 0):
             raise scenario.ScenarioError(f"--speed: must be a positive number of m/s (got {v})")

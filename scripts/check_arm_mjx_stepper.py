@@ -42,8 +42,8 @@ def main():
     m = [np.concatenate([x, y], axis=1) for x, y in zip(first, rest)]
     sc_, sm = np.array(cs.sensed[0]), np.array(ms.sensed[0])
     out = {name: float(np.abs(np.asarray(c[i]) - m[i]).max()) for i, name in enumerate(c._fields)}
-    out.update(sensed=float(np.abs(sc_ - sm).max()), peak_force_c=float(c.force.max()), peak_force_mjx=float(m[4].max()),
-               latched_c=bool(cs.latched[0]), latched_mjx=bool(ms.latched[0]), mjx_first_s=t1 - t0,
+    out.update(sensed=float(np.abs(sc_ - sm).max()), peak_force_c=float(c.force.max()),
+               peak_force_mjx=float(m[4].max()), latched_c=bool(cs.latched[0]), latched_mjx=bool(ms.latched[0]), mjx_first_s=t1 - t0,
                mjx_rest_s=t2 - t1, device=jax.devices()[0].platform)
     print(json.dumps(out))
 

@@ -83,7 +83,8 @@ def test_the_segment_stepper_replays_the_one_shot_rollout(arm_hold):
     np.testing.assert_allclose(np.asarray(st.sensed[0]), record["sensed"][:, :2], atol=1e-9)
     assert st.latched[0] and force.max() > 50                             # an unplanned impact on the stiff hold
     before = np.vstack([v0[None, :3], yd[:-1]])
-    impulse = sum(friction.force(np, w, 0.01, sc.object_mass) for w in before) * sc.timestep - force.sum() * sc.timestep * U
+    drag = sum(friction.force(np, w, 0.01, sc.object_mass) for w in before) * sc.timestep
+    impulse = drag - force.sum() * sc.timestep * U                       # n·f pushes along −y
     np.testing.assert_allclose(sc.object_mass * (yd[-1] - v0[:3]), impulse, atol=1e-6 * sc.object_mass * 0.3)
 
 
