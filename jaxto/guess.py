@@ -5,9 +5,12 @@ kinematics at every contact knot, and from it the SQP spent most tasks of the en
 poor regions.  This guess instead makes contact at a point chosen so that halting fits the
 workspace: halting with the softest cd-DS (the smallest α) whose force, rising from zero at
 first contact, stops the object within 75 % of the workspace's extent; pushing back to the
-goal position, if there is one, as stiffly as allowed.  The object's trajectory integrates the trapezoidal dynamics
-exactly (rolling friction aside), the end-effector rides on it in contact and follows a
-quintic from rest to the contact state in free motion.  Pure JAX of the parameters; the
+goal position, if there is one, as stiffly as allowed.  Rolling friction (deceleration μ_r g
+along the motion while it moves) slows the object in free motion and helps the halt: the
+contact rule uses the speed the object arrives with, and contact is made where it still
+arrives at half its initial speed or more.  The object's trajectory integrates the trapezoidal
+dynamics exactly (the smoothed friction law implicitly, by Newton per segment), the end-effector
+rides on it in contact and follows a quintic from rest to the contact state in free motion.  Pure JAX of the parameters; the
 Python loops run over phases only (static); the iterations are `fori_loop`s, to keep the compiled module small.
 """
 from __future__ import annotations
@@ -22,21 +25,27 @@ from .phases import CONTACT
 DT_FREE = 0.05     # ΔT of phases the rule has no duration for
 
 
-def _halt_time(v, f_d, mass, alpha):
-    """Time for the cd-DS force rising from zero towards f_d to stop mass·v (Newton on the closed form)."""
+def _halt_time(v, f_d, mass, alpha, decel=0.0):
+    """Time for the cd-DS force rising from zero towards f_d, with the friction's deceleration
+    decel, to stop mass·v (Newton on the closed form)."""
     def newton(_, t):
         e = jnp.exp(-alpha * t)
         impulse = f_d * (t - 2.0 / alpha + (2.0 + alpha * t) * e / alpha)
-        force = f_d * (1.0 - (1.0 + alpha * t) * e)
-        return t - (impulse - mass * v) / jnp.maximum(force, 1e-9)
+        force = f_d * (1.0 - (1.0 + alpha * t) * e) + mass * decel
+        return t - (impulse - mass * (v - decel * t)) / jnp.maximum(force, 1e-9)   # the momentum friction leaves
 
-    return jax.lax.fori_loop(0, 6, newton, mass * v / f_d + 2.0 / alpha)
+    return jax.lax.fori_loop(0, 6, newton, mass * v / (f_d + mass * decel) + 2.0 / alpha)
 
 
-def _halt_distance(t, v, f_d, mass, alpha):
+def _halt_distance(t, v, f_d, mass, alpha, decel=0.0):
     e = jnp.exp(-alpha * t)
     y = t**2 / 2 - 2 * t / alpha + 3 / alpha**2 - (3 + alpha * t) * e / alpha**2
-    return v * t - f_d / mass * y
+    return (v - decel * t / 2) * t - f_d / mass * y
+
+
+def _decel(params):
+    """The rolling friction's deceleration μ_r g while the object moves."""
+    return params["object"]["rolling_friction"] * models.GRAVITY
 
 
 def _quintic(p0, p1, v1, duration, tau, v0=0.0):
@@ -52,34 +61,87 @@ def _quintic(p0, p1, v1, duration, tau, v0=0.0):
     return jax.vmap(pos)(tau), jax.vmap(vel)(tau), jax.vmap(jax.jacfwd(vel))(tau)
 
 
-def durations(s, params):
-    """ΔT per phase: free motion until the chosen contact, halting until the object stops, pushing to y*."""
+def approach(s, params):
+    """The contact rule: α per force stage, and for the halt the free-motion time T_0 until contact,
+    the speed v_c the object arrives with, the halting time and distance from there.
+
+    α: halting as softly as lets it take 75 % of the workspace's extent along the motion
+    (bisection on log α), pushing as stiffly as allowed (what the cost rewards).  Contact is
+    placed so that the halt ends 10 % short of the workspace's far end, but no further than the
+    object reaches at half its speed under friction; α, contact and v_c are iterated to agree."""
     ini, rob = params["initial"], params["robot"]
     v0 = ini["velocity"]
     speed = jnp.linalg.norm(v0)
     m = v0 / speed                                         # direction of motion (−n)
     mass, b = params["object"]["mass"], params["object"]["half_size"]
+    decel = _decel(params)
     lo_t, hi_t = params["timing"]["dt"][0], params["timing"]["dt"][1]
     hi_m = jnp.sum(jnp.maximum(rob["workspace_hi"] * m, rob["workspace_lo"] * m))
     lo_m = jnp.sum(jnp.minimum(rob["workspace_hi"] * m, rob["workspace_lo"] * m))
-    f_d = {st: params["force"]["desired"][i] for i, st in enumerate(s.force_stages)}
-    alpha = stage_alphas(s, params)
-    total = {}
-    halt = None
-    length = hi_m - lo_m
-    if -1 in f_d:
-        halt = _halt_time(speed, f_d[-1], mass, alpha[-1])
-        total[-1] = halt
-    face0 = ini["position"] @ m + b
-    reach = _halt_distance(halt, speed, f_d[-1], mass, alpha[-1]) if halt is not None else 0.0
-    contact = jnp.clip(hi_m - reach - 0.1 * length, lo_m, hi_m)
+    extent = jnp.sum(jnp.abs(rob["workspace_hi"] - rob["workspace_lo"]) * jnp.abs(m))
+    a_lo, a_hi = jnp.log(params["force"]["alpha"][0]), jnp.log(params["force"]["alpha"][1])
     n_free = sum(p.knots for p in s.phases[: _first_contact_phase(s)])
-    if n_free:
-        total[0] = jnp.clip((contact - face0) / speed, n_free * lo_t, n_free * hi_t)
+    face0 = ini["position"] @ m + b
+    furthest = 0.375 * speed**2 / jnp.maximum(decel, 1e-12)   # where the object keeps half its speed
+
+    def free_time(dist):
+        """T_0 and v_c for a halt of length dist ending 10 % short of the far end."""
+        contact = jnp.clip(hi_m - dist - 0.1 * (hi_m - lo_m), lo_m, hi_m)
+        d = jnp.minimum(contact - face0, furthest)
+        t0 = d / speed * (2 / (1 + jnp.sqrt(1 - 2 * decel * d / speed**2)))   # d = speed t0 − decel t0²/2
+        t0 = jnp.clip(t0, n_free * lo_t, n_free * hi_t) if n_free else 0.0 * t0
+        return t0, jnp.maximum(speed - decel * t0, 0.5 * speed)
+
+    out = {"alpha": {1: jnp.exp(a_hi)}, "halt": None, "reach": 0.0}
+    if -1 not in s.force_stages:
+        out["free_time"] = free_time(0.0)[0]
+        return out
+    f_d = params["force"]["desired"][s.force_stages.index(-1)]
+
+    def reach(v, a):
+        return _halt_distance(_halt_time(v, f_d, mass, a, decel), v, f_d, mass, a, decel)
+
+    def agree(_, c):
+        v = c[0]
+
+        def bisect(_, lh):                                 # the halting distance falls with α
+            lo, hi = lh
+            mid = (lo + hi) / 2
+            far = reach(v, jnp.exp(mid)) > 0.75 * extent
+            return jnp.where(far, mid, lo), jnp.where(far, hi, mid)
+
+        alpha = jnp.exp(jax.lax.fori_loop(0, 24, bisect, (a_lo, a_hi))[1])
+        t0, v_c = free_time(reach(v, alpha))
+        return v_c, alpha, t0
+
+    v_c, alpha, t0 = jax.lax.fori_loop(0, 3, agree, (speed, jnp.exp(a_lo), 0.0 * speed))
+    halt = _halt_time(v_c, f_d, mass, alpha, decel)
+    out.update(alpha={**out["alpha"], -1: alpha}, free_time=t0, halt=halt,
+               reach=_halt_distance(halt, v_c, f_d, mass, alpha, decel))
+    return out
+
+
+def durations(s, params, rule):
+    """ΔT per phase (rule: `approach`): free motion until the chosen contact, halting until the
+    object stops, pushing to y*."""
+    ini = params["initial"]
+    speed = jnp.linalg.norm(ini["velocity"])
+    m = ini["velocity"] / speed
+    mass, b = params["object"]["mass"], params["object"]["half_size"]
+    decel = _decel(params)
+    lo_t, hi_t = params["timing"]["dt"][0], params["timing"]["dt"][1]
+    f_d = {st: params["force"]["desired"][i] for i, st in enumerate(s.force_stages)}
+    total = {}
+    if rule["halt"] is not None:
+        total[-1] = rule["halt"]
+    if any(p.knots for p in s.phases[: _first_contact_phase(s)]):
+        total[0] = rule["free_time"]
     if 1 in f_d and s.goal_position:
-        stop = face0 - b + speed * total.get(0, 0.0) + reach
+        t0 = total.get(0, 0.0)
+        stop = (ini["position"] @ m + b) - b + (speed - decel * t0 / 2) * t0 + rule["reach"]
         dist = jnp.maximum(stop - params["goal"]["position"] @ m, 0.01)
-        total[1] = jnp.sqrt(2 * mass * dist / f_d[1])
+        push = jnp.maximum(f_d[1] - mass * decel, 0.1 * f_d[1])     # net of friction while pushing back
+        total[1] = jnp.sqrt(2 * mass * dist / push)
     knots = {}
     for i, p in enumerate(s.phases):
         key = p.stage if p.mode == CONTACT else (0 if i < _first_contact_phase(s) else None)
@@ -92,31 +154,27 @@ def durations(s, params):
     return jnp.stack(out)
 
 
-def stage_alphas(s, params):
-    """α per force stage: halting as softly as lets it take 75 % of the workspace's extent along
-    the motion (bisection on log α), pushing as stiffly as allowed (what the cost rewards)."""
-    v0 = params["initial"]["velocity"]
-    speed = jnp.linalg.norm(v0)
-    m = v0 / speed
-    rob = params["robot"]
-    length = jnp.sum(jnp.abs(rob["workspace_hi"] - rob["workspace_lo"]) * jnp.abs(m))
-    a_lo, a_hi = jnp.log(params["force"]["alpha"][0]), jnp.log(params["force"]["alpha"][1])
-    out = {1: jnp.exp(a_hi)}
-    if -1 in s.force_stages:
-        f_d, mass = params["force"]["desired"][s.force_stages.index(-1)], params["object"]["mass"]
+def _friction_loss(u, h, decel):
+    """L_i, the speed along the motion that friction has taken by knot i from the frictionless
+    speeds u: the implicit trapezoid L_{i+1} = L_i + h_i/2 μ_r g (φ(u_i − L_i) + φ(u_{i+1} − L_{i+1})),
+    φ(w) = w / sqrt(w² + ε²), solved by Newton per segment (its residual's slope is ≥ 1)."""
+    eps2 = models.FRICTION_EPS**2
+    phi = lambda w: w / jnp.sqrt(w**2 + eps2)                 # noqa: E731
 
-        def reach(log_a):
-            a = jnp.exp(log_a)
-            return _halt_distance(_halt_time(speed, f_d, mass, a), speed, f_d, mass, a)
+    def segment(loss, seg):
+        u0, u1, hi = seg
+        k = hi / 2 * decel
+        base = loss + k * phi(u0 - loss)
 
-        def bisect(_, c):                                   # the halting distance falls with α
-            lo, hi = c
-            mid = (lo + hi) / 2
-            far = reach(mid) > 0.75 * length
-            return jnp.where(far, mid, lo), jnp.where(far, hi, mid)
+        def newton(_, x):
+            w = u1 - x
+            return x - (x - base - k * phi(w)) / (1 + k * eps2 / (w**2 + eps2) ** 1.5)
 
-        out[-1] = jnp.exp(jax.lax.fori_loop(0, 24, bisect, (a_lo, a_hi))[1])
-    return out
+        nxt = jax.lax.fori_loop(0, 8, newton, base + k * phi(u1 - loss))
+        return nxt, nxt
+
+    _, rest = jax.lax.scan(segment, jnp.zeros_like(u[0]), (u[:-1], u[1:], h))
+    return jnp.concatenate([jnp.zeros(1), rest])
 
 
 def _first_contact_phase(s):
@@ -129,14 +187,15 @@ def guess(tr, params):
     ini = params["initial"]
     n = models.contact_normal(params)
     mass = params["object"]["mass"]
-    dt = durations(s, params)
+    rule = approach(s, params)
+    dt = durations(s, params, rule)
     h = dt[s.segment_phase]
     t = jnp.concatenate([jnp.zeros(1), jnp.cumsum(h)])
     # normal force: zero in free motion; the cd-DS closed form within each contact phase
     fn, fdot = jnp.zeros(s.n_knots), jnp.zeros(s.n_knots)
     e, edot, k = 0.0, 0.0, 0
     stage_force = {st: params["force"]["desired"][i] for i, st in enumerate(s.force_stages)}
-    alphas = stage_alphas(s, params)
+    alphas = rule["alpha"]
     for p in s.phases:
         idx = np.arange(k, k + p.knots + (1 if k + p.knots == s.n_segments else 0))
         if p.mode == CONTACT:
@@ -158,9 +217,14 @@ def guess(tr, params):
     in_contact = jnp.asarray(s.knot_mode == CONTACT, float)
     f = (fn * in_contact)[:, None] * n
     fd = (fdot * in_contact)[:, None] * n if tr.aware else jnp.zeros_like(f)
-    # the object: trapezoidal integration of a = f / M (exact for the discrete dynamics)
+    # the object: trapezoidal integration of a = f / M, less what friction takes along the motion
+    # (exact for the discrete dynamics)
     a = f / mass
     yd = ini["velocity"] + jnp.concatenate([jnp.zeros((1, tr.nu)), jnp.cumsum(h[:, None] / 2 * (a[:-1] + a[1:]), 0)])
+    m = -n
+    loss = _friction_loss(yd @ m, h, _decel(params))[:, None]
+    yd = yd - loss * m
+    a = a - _decel(params) * (yd @ m)[:, None] / jnp.sqrt((yd @ m)[:, None] ** 2 + models.FRICTION_EPS**2) * m
     y = ini["position"] + jnp.concatenate([jnp.zeros((1, tr.nu)), jnp.cumsum(h[:, None] / 2 * (yd[:-1] + yd[1:]), 0)])
     # the end-effector: on the object in contact; before it, a quintic to the state that the
     # transition segment (c_{k} = c_{k-1} + h ċ_{k-1}, no velocity jump) requires at knot k-1

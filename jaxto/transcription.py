@@ -14,6 +14,7 @@ from . import guess, models, robust
 from .phases import CONTACT, Structure
 
 FIELDS = ("y", "yd", "c", "cd", "cdd", "f", "fd")
+PATTERN_FRICTION = 0.01     # μ_r of the task at which derivative patterns are detected
 
 
 class Transcription:
@@ -199,6 +200,14 @@ class Transcription:
              "c": zeros + ini["ee_position"], "cd": zeros, "cdd": zeros, "f": zeros, "fd": zeros,
              "dt": dt0, "alpha": jnp.full(len(s.stages), 5.0)}
         return self.pack(z)
+
+    def pattern_params(self, params):
+        """params with the rolling friction on: where derivative patterns are detected, since at
+        μ_r = 0 the friction's derivatives (∂a/∂ẏ, ∂/∂ΔT in free motion) vanish and a pattern found
+        there drops them for every task of the structure."""
+        obj = params["object"]
+        mu = obj["rolling_friction"]
+        return {**params, "object": {**obj, "rolling_friction": jnp.full_like(mu, PATTERN_FRICTION)}}
 
     def typical_scale(self, params):
         """Typical magnitude of each variable, for the solver's variable scaling."""

@@ -1,8 +1,11 @@
 """Does the osqp Planner converge on `halt` with rolling friction? Converged counts over μ_r × speed.
 
     python scripts/friction_convergence.py [--iterations N] [--model smooth|fixed] [--continuation]
+                                           [--planner osqp|jit] [--ipopt]
 
-From the default guess (or, --continuation, warm-started from the frictionless plan: the pipeline's
+By the osqp Planner or (--planner jit) the jitted JitPlanner (times: warm, after a first compiling
+call); --ipopt adds CasADi + IPOPT (scripts/casadi_peer.py) on each task and the relative difference
+of the objectives, "rel", where both converged.  From the default guess (or, --continuation, warm-started from the frictionless plan: the pipeline's
 jaxto.replanning.Planning), over μ_r ∈ {0, .005, .01, .015, .02} and speeds {0.5, .6, .7, .8} m/s.
 --model fixed replaces the planner's smoothed law −μ_r g ẏ/sqrt(|ẏ|² + ε²) by kinetic friction of
 constant direction, −μ_r g m̂ with m̂ the initial motion direction (exact for a halt, which slows
@@ -15,7 +18,10 @@ Also checks that the simulation's friction (sims.friction) is the planner's law.
 from __future__ import annotations
 
 import argparse
+import copy
+import sys
 import time
+from pathlib import Path
 
 import jax
 import numpy as np
@@ -23,6 +29,7 @@ import numpy as np
 jax.config.update("jax_enable_x64", True)
 
 from jaxto import models, scenario  # noqa: E402
+from jaxto.jit_planner import JitPlanner  # noqa: E402
 from jaxto.planner import Planner  # noqa: E402
 from sims import friction  # noqa: E402
 
@@ -66,12 +73,21 @@ def main():
     ap.add_argument("--iterations", type=int, default=30)
     ap.add_argument("--model", choices=("smooth", "fixed"), default="smooth")
     ap.add_argument("--continuation", action="store_true")
+    ap.add_argument("--planner", choices=("osqp", "jit"), default="osqp")
+    ap.add_argument("--ipopt", action="store_true")
     a = ap.parse_args()
     if a.model == "fixed":
         models.object_acceleration = fixed_direction
     structure, params = scenario.load("halt")
-    planner = Planner(structure, params, {"max_iterations": a.iterations})
+    planner = (JitPlanner if a.planner == "jit" else Planner)(structure, params, {"max_iterations": a.iterations})
+    solve = planner.plan if a.planner == "jit" else planner.solve
+    if a.planner == "jit":
+        solve(params)                                                # compile once: the times below are warm
     in_contact = planner.tr._in_contact
+    if a.ipopt:
+        sys.path.insert(0, str(Path(__file__).parent))
+        import casadi_peer
+    worst, ipopt_ok = 0.0, 0
     u = np.asarray(params["initial"]["velocity"]) / np.linalg.norm(params["initial"]["velocity"])
     rng = np.random.default_rng(0)
     vs = rng.normal(size=(100, 3)) * rng.choice([1e-3, 1e-2, 1], size=(100, 1))
@@ -85,16 +101,28 @@ def main():
         for sp in SPEEDS:
             p = scenario.set_path(scenario.set_path(params, "initial.velocity", sp * u), "object.rolling_friction", mu)
             t0 = time.perf_counter()
-            x0 = planner.solve(scenario.set_path(p, "object.rolling_friction", 0.0)).x if a.continuation and mu > 0 else None
-            plan = planner.solve(p, x0)
-            cell = f"{plan.status[:4]} {plan.iterations:2d} it {time.perf_counter() - t0:4.1f}s"
+            x0 = solve(scenario.set_path(p, "object.rolling_friction", 0.0)).x if a.continuation and mu > 0 else None
+            plan = solve(p, x0)
+            cell = f"{plan.status[:4]} {plan.iterations:2d} it {time.perf_counter() - t0:5.2f}s"
             if plan.status == "converged":
                 ok += 1
                 cell += " inv %.0e/%.0e" % invariants(plan, p, in_contact)
+            if a.ipopt:
+                raw = copy.deepcopy(scenario.read("halt"))
+                raw["object"]["rolling_friction"], raw["initial"]["velocity"] = mu, list(sp * u)
+                ref = casadi_peer.build(raw, expand=True).solve()
+                solved = ref["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+                rel = abs(plan.objective - ref["objective"]) / max(1.0, abs(ref["objective"]))
+                ipopt_ok += solved
+                if solved and plan.status == "converged":
+                    worst = max(worst, rel)
+                cell += f" J={plan.objective:.6f} ipopt {ref['objective']:.6f}{'' if solved else ' (' + ref['status'] + ')'} rel {rel:.0e}"
             row.append(cell)
         print(f"μ_r={mu:<5}: " + " | ".join(row), flush=True)
-    print(f"converged {ok}/{len(MUS) * len(SPEEDS)} (model {a.model}, {'continuation' if a.continuation else 'default guess'},"
-          f" {a.iterations} iterations)")
+    print(f"converged {ok}/{len(MUS) * len(SPEEDS)} ({a.planner} planner, model {a.model},"
+          f" {'continuation' if a.continuation else 'default guess'}, {a.iterations} iterations)")
+    if a.ipopt:
+        print(f"IPOPT converged {ipopt_ok}/{len(MUS) * len(SPEEDS)}; largest relative objective difference where both did: {worst:.1e}")
 
 
 if __name__ == "__main__":

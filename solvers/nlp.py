@@ -45,7 +45,10 @@ def _detect(dense_fn, n_samples, rng):
 class ScaledNLP:
     """Holds the problem functions, its scaling and the fixed derivative patterns."""
 
-    def __init__(self, objective, eq, ineq, n, params, x_scale, x_ref, seed=0):
+    def __init__(self, objective, eq, ineq, n, params, x_scale, x_ref, seed=0, pattern_params=None):
+        """params: the reference problem (scaling); pattern_params: where the sparsity is detected
+        (default params): one at which no parameter zeroes a term that other problems of this
+        shape have, since a derivative missing from the pattern is dropped for every problem."""
         self.f, self.ce, self.ci = objective, eq or _empty, ineq or _empty
         self.n = n
         self.s = jnp.asarray(x_scale, dtype=jnp.float64)
@@ -57,8 +60,9 @@ class ScaledNLP:
         def rand_z(r):
             return z_ref + jnp.asarray(r.uniform(0.5, 1.5, n) * np.where(r.random(n) < 0.5, -1, 1))
 
-        jac = jax.jit(lambda z: self._jac_dense(z, params))
-        hess = jax.jit(lambda z, le, li: self._hess_dense(z, le, li, params, 1.0))
+        pp = params if pattern_params is None else pattern_params
+        jac = jax.jit(lambda z: self._jac_dense(z, pp))
+        hess = jax.jit(lambda z, le, li: self._hess_dense(z, le, li, pp, 1.0))
         je_mask = _detect(lambda r: jac(rand_z(r))[0], 3, rng)
         ji_mask = _detect(lambda r: jac(rand_z(r))[1], 3, rng)
         h_mask = _detect(lambda r: hess(rand_z(r), jnp.asarray(r.standard_normal(self.m_eq)),
