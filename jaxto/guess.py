@@ -23,6 +23,7 @@ from . import models
 from .phases import CONTACT
 
 DT_FREE = 0.05     # ΔT of phases the rule has no duration for
+ARRIVAL = 0.25     # the least share of its initial speed the object may reach contact with
 
 
 def _halt_time(v, f_d, mass, alpha, decel=0.0):
@@ -82,7 +83,7 @@ def approach(s, params):
     a_lo, a_hi = jnp.log(params["force"]["alpha"][0]), jnp.log(params["force"]["alpha"][1])
     n_free = sum(p.knots for p in s.phases[: _first_contact_phase(s)])
     face0 = ini["position"] @ m + b
-    furthest = 0.375 * speed**2 / jnp.maximum(decel, 1e-12)   # where the object keeps half its speed
+    furthest = (1 - ARRIVAL**2) / 2 * speed**2 / jnp.maximum(decel, 1e-12)   # where it keeps ARRIVAL of its speed
 
     def free_time(dist):
         """T_0 and v_c for a halt of length dist ending 10 % short of the far end."""
@@ -90,7 +91,7 @@ def approach(s, params):
         d = jnp.minimum(contact - face0, furthest)
         t0 = d / speed * (2 / (1 + jnp.sqrt(1 - 2 * decel * d / speed**2)))   # d = speed t0 − decel t0²/2
         t0 = jnp.clip(t0, n_free * lo_t, n_free * hi_t) if n_free else 0.0 * t0
-        return t0, jnp.maximum(speed - decel * t0, 0.5 * speed)
+        return t0, jnp.maximum(speed - decel * t0, ARRIVAL * speed)
 
     out = {"alpha": {1: jnp.exp(a_hi)}, "halt": None, "reach": 0.0}
     if -1 not in s.force_stages:

@@ -168,7 +168,8 @@ class JaxSQP:
         o, d, z = self.o, st.d, st.z
         me, mi = self.sizes[1:3]
         c1 = jnp.sum(jnp.abs(d["ce"])) + jnp.sum(jnp.maximum(d["ci"], 0))
-        nu = jnp.minimum(o["nu_max"], jnp.maximum(st.nu, 1.5 * jnp.max(jnp.abs(stp.y[: me + mi]), initial=0.0) + 1e-3))
+        nu = jnp.minimum(o["nu_max"], jnp.maximum(jnp.where(stp.exact & ~stp.elastic, 0.0, st.nu),
+                                                  1.5 * jnp.max(jnp.abs(stp.y[: me + mi]), initial=0.0) + 1e-3))
         phi0 = d["f"] + nu * c1
         dphi = jnp.dot(d["g"], stp.dx) - nu * c1
         dphi = jnp.where(stp.elastic, jnp.minimum(dphi, 0.0), dphi)
