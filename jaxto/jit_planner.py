@@ -63,7 +63,8 @@ class JitPlanner:
         self.options = dict(options or {})
         p = reference_params
         self.nlp = ScaledNLP(self.tr.objective, self.tr.eq, self.tr.ineq, self.tr.n, p,
-                             self.tr.typical_scale(p), self.tr.initial_guess(p), pattern_params=self.tr.pattern_params(p))
+                             self.tr.typical_scale(p), self.tr.initial_guess(p),
+                             pattern_params=self.tr.pattern_params(p))
         lo, hi = self.tr.bounds(p)
         bounded = np.flatnonzero(np.isfinite(np.asarray(lo)) | np.isfinite(np.asarray(hi)))
         self.sqp = JaxSQP(self.nlp, bounded, blocks=(structure.n_knots, self.tr.n_knot_vars // structure.n_knots),

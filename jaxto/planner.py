@@ -43,7 +43,8 @@ class Planner:
         else:
             self.options = {"row_labels": self.tr.row_labels(p), **self.options}
             self.nlp = ScaledNLP(self.tr.objective, self.tr.eq, self.tr.ineq, self.tr.n, p,
-                                 self.tr.typical_scale(p), self._start(p)[2], pattern_params=self.tr.pattern_params(p))
+                                 self.tr.typical_scale(p), self._start(p)[2],
+                                 pattern_params=self.tr.pattern_params(p))
 
     @classmethod
     def from_scenario(cls, source, options=None):

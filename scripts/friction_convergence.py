@@ -116,13 +116,15 @@ def main():
                 ipopt_ok += solved
                 if solved and plan.status == "converged":
                     worst = max(worst, rel)
-                cell += f" J={plan.objective:.6f} ipopt {ref['objective']:.6f}{'' if solved else ' (' + ref['status'] + ')'} rel {rel:.0e}"
+                cell += (f" J={plan.objective:.6f} ipopt {ref['objective']:.6f}"
+                         f"{'' if solved else ' (' + ref['status'] + ')'} rel {rel:.0e}")
             row.append(cell)
         print(f"μ_r={mu:<5}: " + " | ".join(row), flush=True)
     print(f"converged {ok}/{len(MUS) * len(SPEEDS)} ({a.planner} planner, model {a.model},"
           f" {'continuation' if a.continuation else 'default guess'}, {a.iterations} iterations)")
     if a.ipopt:
-        print(f"IPOPT converged {ipopt_ok}/{len(MUS) * len(SPEEDS)}; largest relative objective difference where both did: {worst:.1e}")
+        print(f"IPOPT converged {ipopt_ok}/{len(MUS) * len(SPEEDS)};"
+              f" largest relative objective difference where both did: {worst:.1e}")
 
 
 if __name__ == "__main__":
