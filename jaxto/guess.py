@@ -8,10 +8,11 @@ first contact, stops the object within 75 % of the workspace's extent; pushing b
 goal position, if there is one, as stiffly as allowed.  Rolling friction (deceleration μ_r g
 along the motion while it moves) slows the object in free motion and helps the halt: the
 contact rule uses the speed the object arrives with, and contact is made where it still
-arrives at half its initial speed or more.  The object's trajectory integrates the trapezoidal
-dynamics exactly (the smoothed friction law implicitly, by Newton per segment), the end-effector
-rides on it in contact and follows a quintic from rest to the contact state in free motion.  Pure JAX of the parameters; the
-Python loops run over phases only (static); the iterations are `fori_loop`s, to keep the compiled module small.
+arrives with a quarter of its initial speed or more.  The object's trajectory integrates the
+trapezoidal dynamics exactly (the smoothed friction law implicitly, by Newton per segment), the
+end-effector rides on it in contact and follows a quintic from rest to the contact state in free
+motion.  Pure JAX of the parameters; the Python loops run over phases only (static); the
+iterations are `fori_loop`s, to keep the compiled module small.
 """
 from __future__ import annotations
 
@@ -69,7 +70,7 @@ def approach(s, params):
     α: halting as softly as lets it take 75 % of the workspace's extent along the motion
     (bisection on log α), pushing as stiffly as allowed (what the cost rewards).  Contact is
     placed so that the halt ends 10 % short of the workspace's far end, but no further than the
-    object reaches at half its speed under friction; α, contact and v_c are iterated to agree."""
+    object reaches with ARRIVAL of its speed under friction; α, contact and v_c are iterated to agree."""
     ini, rob = params["initial"], params["robot"]
     v0 = ini["velocity"]
     speed = jnp.linalg.norm(v0)
@@ -138,8 +139,8 @@ def durations(s, params, rule):
     if any(p.knots for p in s.phases[: _first_contact_phase(s)]):
         total[0] = rule["free_time"]
     if 1 in f_d and s.goal_position:
-        t0 = total.get(0, 0.0)
-        stop = (ini["position"] @ m + b) - b + (speed - decel * t0 / 2) * t0 + rule["reach"]
+        t0, face0 = total.get(0, 0.0), ini["position"] @ m + b
+        stop = face0 - b + (speed - decel * t0 / 2) * t0 + rule["reach"]
         dist = jnp.maximum(stop - params["goal"]["position"] @ m, 0.01)
         push = jnp.maximum(f_d[1] - mass * decel, 0.1 * f_d[1])     # net of friction while pushing back
         total[1] = jnp.sqrt(2 * mass * dist / push)

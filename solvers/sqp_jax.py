@@ -168,6 +168,7 @@ class JaxSQP:
         o, d, z = self.o, st.d, st.z
         me, mi = self.sizes[1:3]
         c1 = jnp.sum(jnp.abs(d["ce"])) + jnp.sum(jnp.maximum(d["ci"], 0))
+        # ν from the step's multipliers: an exact step's are accurate and reset it; ADMM's (inexact) only raise it
         nu = jnp.minimum(o["nu_max"], jnp.maximum(jnp.where(stp.exact & ~stp.elastic, 0.0, st.nu),
                                                   1.5 * jnp.max(jnp.abs(stp.y[: me + mi]), initial=0.0) + 1e-3))
         phi0 = d["f"] + nu * c1
