@@ -28,9 +28,8 @@ def small_task():
     return scenario.parse(raw)
 
 
-def results(count, lanes=None):
-    """A 16-task sweep (`lanes` tasks in lockstep per device) and a 6-rollout MJX batch of the
-    robustness engine on `count` devices of this process."""
+def results(count):
+    """A 16-task sweep and a 6-rollout MJX batch of the robustness engine on `count` devices of this process."""
     from jaxto import robustness
     from jaxto.jit_planner import JitPlanner
     from jaxto.sweep import Sweep, summary
@@ -38,7 +37,7 @@ def results(count, lanes=None):
     from sims.scene import Scene
 
     structure, params = small_task()
-    sweep = Sweep(JitPlanner(structure, params), params, SWEEP_KEY, devices=count, lanes=lanes)
+    sweep = Sweep(JitPlanner(structure, params), params, SWEEP_KEY, devices=count)
     sol, seconds = sweep(SWEEP_VALUES)
     _, halt = scenario.load("halt")
     sc = Scene(dim=3, object_mass=20.0, half_size=0.1)
@@ -57,7 +56,7 @@ def child(path):
     from jaxto import robustness
     from sims.scene import Scene
 
-    out = {"available": len(jax.devices()), "4": results(4, lanes=2)}      # here vmapped in pairs
+    out = {"available": len(jax.devices()), "4": results(4)}
     try:
         robustness.Engine(Scene(dim=3, object_mass=20.0, half_size=0.1), "c", devices=2)
     except scenario.ScenarioError as e:
@@ -84,7 +83,6 @@ def four(tmp_path_factory):
 
 
 def test_a_16_task_sweep_on_4_devices_equals_one_device(four):
-    """Also lockstep against one by one: the 4 devices vmap pairs, the one device maps task by task."""
     out, one, many = four
     assert out["available"] == 4
     assert len(one["sweep"]["devices"]) == 1 and len(many["sweep"]["devices"]) == 4

@@ -20,7 +20,7 @@ def test_sweep_json_matches_one_by_one_osqp_solves(tmp_path, halt):
     cache = tmp_path / "cache"
     png = tmp_path / "sweep.png"
     r = run("sweep", "halt", "--param", "initial.velocity.1", "--values", "0.55:0.75:2", "--json",
-            "--plot", str(png), cache=cache)
+            "--lanes", "2", "--plot", str(png), cache=cache)         # vmapped (CPU default: mapped)
     assert r.returncode == 0, r.stderr[-2000:]
     out = json.loads(r.stdout.strip().splitlines()[-1])
     for key in ("values", "status", "objective", "alpha", "contact_duration", "peak_force", "seconds", "devices"):
