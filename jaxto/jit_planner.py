@@ -26,7 +26,6 @@ import jax.numpy as jnp
 import numpy as np
 
 from solvers.implicit import SINGULAR, Implicit
-from solvers.nlp import ScaledNLP
 from solvers.result import STATUSES, Result
 from solvers.sqp_jax import JaxSQP
 
@@ -62,9 +61,7 @@ class JitPlanner:
         self.tr = object_models.transcription(structure)
         self.options = dict(options or {})
         p = reference_params
-        self.nlp = ScaledNLP(self.tr.objective, self.tr.eq, self.tr.ineq, self.tr.n, p,
-                             self.tr.typical_scale(p), self.tr.initial_guess(p),
-                             pattern_params=self.tr.pattern_params(p))
+        self.nlp = self.tr.scaled_nlp(p, self.tr.initial_guess(p))
         lo, hi = self.tr.bounds(p)
         bounded = np.flatnonzero(np.isfinite(np.asarray(lo)) | np.isfinite(np.asarray(hi)))
         self.sqp = JaxSQP(self.nlp, bounded, blocks=(structure.n_knots, self.tr.n_knot_vars // structure.n_knots),

@@ -11,7 +11,6 @@ import jax
 import numpy as np
 
 import solvers
-from solvers.nlp import ScaledNLP
 from solvers.sqp import SQP
 
 from . import models, object_models, scenario
@@ -42,9 +41,7 @@ class Planner:
             self.nlp = self.jit.nlp
         else:
             self.options = {"row_labels": self.tr.row_labels(p), **self.options}
-            self.nlp = ScaledNLP(self.tr.objective, self.tr.eq, self.tr.ineq, self.tr.n, p,
-                                 self.tr.typical_scale(p), self._start(p)[2],
-                                 pattern_params=self.tr.pattern_params(p))
+            self.nlp = self.tr.scaled_nlp(p, self._start(p)[2])
 
     @classmethod
     def from_scenario(cls, source, options=None):

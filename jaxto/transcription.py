@@ -10,6 +10,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from solvers.nlp import ScaledNLP
+
 from . import guess, models, robust
 from .phases import CONTACT, Structure
 
@@ -208,6 +210,12 @@ class Transcription:
         obj = params["object"]
         mu = obj["rolling_friction"]
         return {**params, "object": {**obj, "rolling_friction": jnp.full_like(mu, PATTERN_FRICTION)}}
+
+    def scaled_nlp(self, params, x_ref):
+        """The problem as the solvers see it: scaled at the reference task `params` (x_ref its
+        reference point), derivative patterns found at `pattern_params`."""
+        return ScaledNLP(self.objective, self.eq, self.ineq, self.n, params, self.typical_scale(params), x_ref,
+                         pattern_params=self.pattern_params(params))
 
     def typical_scale(self, params):
         """Typical magnitude of each variable, for the solver's variable scaling."""

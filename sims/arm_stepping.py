@@ -17,6 +17,7 @@ import numpy as np
 from . import arm, c_engine, controller
 from .arm_rollout import _model, _ticks, apply_friction, c_tick, work_buffers
 from .rollout import Trace
+from .stepping import float32_batch
 
 NO = arm.NQ_OBJECT
 
@@ -129,9 +130,7 @@ class ArmMjxStepper:
     def advance(self, refs, steps) -> Trace:
         """refs: a list of B ArmReferences; steps: a multiple of the segment length."""
         jax, jnp = self._jax, self._jnp
-        if steps % self.segment:
-            raise ValueError(f"steps ({steps}) must be a multiple of the segment ({self.segment})")
-        batch = jax.tree.map(lambda a: jnp.asarray(a, jnp.float32), controller.stack(refs))
+        batch = float32_batch(refs, steps, self.segment)
         parts = []
         with jax.enable_x64(False):
             for _ in range(steps // self.segment):

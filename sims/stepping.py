@@ -18,6 +18,15 @@ from .rollout import Trace
 from .scene import Scene
 
 
+def float32_batch(refs, steps, segment):
+    """The stacked references in float32 for a segmented MJX advance of `steps` physics steps."""
+    import jax
+    import jax.numpy as jnp
+    if steps % segment:
+        raise ValueError(f"steps ({steps}) must be a multiple of the segment ({segment})")
+    return jax.tree.map(lambda a: jnp.asarray(a, jnp.float32), controller.stack(refs))
+
+
 def row(ref, k):
     """Row k of a Reference (the "time" clock)."""
     return ref._replace(c=ref.c[k], cd=ref.cd[k], cdd=ref.cdd[k], fn=ref.fn[k], stiffness=ref.stiffness[k],
@@ -99,9 +108,7 @@ class MjxStepper:
     def advance(self, refs, steps) -> Trace:
         """refs: a list of B References; steps: a multiple of the segment length."""
         jax, jnp = self._jax, self._jnp
-        if steps % self.segment:
-            raise ValueError(f"steps ({steps}) must be a multiple of the segment ({self.segment})")
-        batch = jax.tree.map(lambda a: jnp.asarray(a, jnp.float32), controller.stack(refs))
+        batch = float32_batch(refs, steps, self.segment)
         parts = []
         with jax.enable_x64(False):
             for _ in range(steps // self.segment):
