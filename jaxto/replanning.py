@@ -7,10 +7,15 @@ Times run from the moment the object enters the tracking window:
   the osqp Planner or the jitted JitPlanner) and stream the plan from t_plan at 200 Hz (sims.stream);
 - re-planning at HZ: at each tick t before contact, fit all samples so far, predict the state at
   the next tick t⁺ and plan from it with the end-effector starting at the current command's
-  position and velocity at t⁺ (so the command stays continuous), warm-started from the previous
-  plan; from t⁺ the new plan takes over (a BLEND-long cross-fade). A plan that did not converge is
-  dropped (the previous one plays on). Re-planning stops at the first measured contact, or once
-  the current plan's contact is less than COMMIT after t⁺.
+  position and velocity at t⁺ (so the command stays continuous), from the new task's default guess
+  (jaxto.guess: consistent with that state; the previous plan, made for an earlier state and
+  estimate, was a poor start: from it the SQP mostly ended at the iteration cap); from t⁺ the new
+  plan takes over (a BLEND-long cross-fade). A plan that did not converge is dropped (the previous
+  one plays on). Re-planning stops at the first measured contact, or once the current plan's
+  contact is less than COMMIT after t⁺.
+
+Every plan is made for a phantom object slightly ahead and slower (`task`), within RESERVE of the
+acceleration limit (a plan that does not converge so is retried at the full limit), with ΔT ≥ MIN_STEP.
 
 Members: "aware" with a velocity-estimation error ε (the first plan is for ẏ_fit / (1 + ε), so the
 true speed is the planned one × (1 + ε), as in jaxto.robustness; re-estimates carry only their own
@@ -38,15 +43,25 @@ from solvers.result import STATUSES, Result
 
 from . import scenario, simulate
 from .jit_planner import JitPlanner
+from .phases import CONTACT
 from .planner import Planner, to_plan
 from .robustness import COMPLIANCE_STIFFNESS
 
-WINDOW, BUDGET, COMMIT = 0.2, 0.15, 0.05     # s
+WINDOW, BUDGET = 0.2, 0.15                   # s
+MIN_STEP = 0.002   # s: the tasks' least ΔT (the scenario's 5 ms keeps a late re-plan's free phase ≥ 50 ms, so that the
+                   # last one predicted the object ≥ 0.1 s ahead: ±0.9 mm rms here, against ±0.55 mm 30 ms ahead)
+COMMIT = 0.02      # s: no re-plan whose plan in force makes contact sooner than this after t⁺ (10 free knots × MIN_STEP)
+RESERVE = 0.85     # plans use this share of robot.max_acceleration: the planned approach ends turning at the limit,
+                   # where a re-plan that finds the object ahead of the previous plan is infeasible; with the reserve
+                   # (used by the retry at the full limit) the late re-plans can still correct it
 MAX_ITERATIONS = 30                          # SQP iterations (a jitted batch waits for its slowest member)
 QPS = ("osqp", "jax")
 MIN_SPEED = 0.05                             # m/s: no plan for an object (predicted) this slow
-MU_MAX = 0.01      # the fitted μ_r is clipped to [0, MU_MAX] for planning: with μ_r = 0.02 the SQP did not
-                   # converge on `halt` at 0.59 m/s (nor from a frictionless warm start) -- a prior on the cart
+CONTACT_MARGIN = 2e-3     # m and m/s: every plan is made for a phantom of the object, CLOSING_SPEED slower and so far
+CLOSING_SPEED = 0.01      # ahead that at the planned contact the real object is CONTACT_MARGIN behind the tip, closing
+                          # at CLOSING_SPEED (see `task`)
+MU_MAX = 0.01      # the fitted μ_r is clipped to [0, MU_MAX] for planning (a prior on the cart): from the
+                   # default guess the first plans of the ±20/30 % study converged 16/16 at μ_r = 0.01, 10/16 at 0.02
 
 
 class Member(NamedTuple):
@@ -70,20 +85,29 @@ class Planning:
         if qp == "osqp":
             self.planner = copy.copy(planner) if planner else Planner(structure, params)
             self.planner.options = {**self.planner.options, "max_iterations": MAX_ITERATIONS}
+            tr = self.planner.tr
+        else:
+            self.jp = JitPlanner(structure, params, {"max_iterations": MAX_ITERATIONS})
+            tr = self.jp.tr
+        before = structure.segment_phase[: int(np.argmax(structure.knot_mode == CONTACT))]
+        self._contact_time = jax.jit(lambda q: jnp.sum(tr.unpack(tr.initial_guess(q))["dt"][before]))
+        if qp == "osqp":
             return
-        self.jp = JitPlanner(structure, params, {"max_iterations": MAX_ITERATIONS})
-        tr = self.jp.tr
 
         def one(p, x0, fresh):
             return self.jp.solve(p, jnp.where(fresh, tr.initial_guess(p), x0))
 
         self._solve = jax.jit(jax.vmap(one))
 
+    def guess_contact_time(self, params):
+        """When the default guess of a task makes contact (s): the first plan's expected time to contact."""
+        return float(self._contact_time(params))
+
     def solve(self, tasks, x0s, fresh):
         """(Plans, seconds of the call); fresh[i]: start task i from the default guess."""
         if not self.batched:
             t0 = time.perf_counter()
-            plans = [self._one(p, None if f else x) for p, x, f in zip(tasks, x0s, fresh)]
+            plans = [self.planner.solve(p, None if f else x) for p, x, f in zip(tasks, x0s, fresh)]
             return plans, time.perf_counter() - t0
         stacked = jax.tree.map(lambda *a: jnp.stack(a), *tasks)
         x = jnp.stack([jnp.zeros(self.jp.tr.n) if x is None else jnp.asarray(x) for x in x0s])
@@ -99,20 +123,31 @@ class Planning:
         return plans, seconds
 
 
-    def _one(self, p, x0):
-        """One osqp plan; from the default guess with μ_r > 0 by continuation in μ_r: the frictionless task
-        first, then the task warm-started from it (the default guess ignores friction, and from it the SQP
-        stalled at μ_r = 0.01, 0.62 m/s on `halt`, where the warm start converges in 6 iterations)."""
-        if x0 is not None or float(p["object"]["rolling_friction"]) == 0.0:
-            return self.planner.solve(p, x0)
-        base = self.planner.solve(scenario.set_path(p, "object.rolling_friction", 0.0))
-        return self.planner.solve(p, base.x if base.status == "converged" else None)
+def task(params, y, yd, c, cd, friction, lead_time=0.0, acceleration=RESERVE):
+    """The planning task from a predicted object state and the end-effector's (commanded) state, with
+    `acceleration` × the scenario's acceleration limit and ΔT ≥ MIN_STEP.
 
-
-def task(params, y, yd, c, cd, friction):
-    """The planning task from a predicted object state and the end-effector's (commanded) state."""
+    The plan is made for a phantom: CLOSING_SPEED slower than the object and CONTACT_MARGIN +
+    CLOSING_SPEED · lead_time ahead of it (lead_time: the expected time to contact), so that the
+    real object meets the tip after the planned contact, closing at about CLOSING_SPEED. Why: the
+    planned approach ends with the tip turning at up to a_max to match the object's speed at the
+    contact instant, so an object early by e meets it at sqrt(2 a_max e) (0.25 mm: 67 N on `halt`,
+    contact lost), while one that is late meets a tip riding on at its speed; with the margin only
+    (no closing speed) the tip then slows as the planned force rises, and 2.5 mm late meets it at
+    40 N. With both (margin 1 mm), `halt` at 0.63 m/s (C engine, known offsets of the object) kept the
+    peak within 3x the planned 14 N from 1.5 mm ahead to 3 mm behind the predicted position;
+    CONTACT_MARGIN = 2 mm centres that window on the prediction.
+    """
+    yd = np.asarray(yd, np.float64)
+    speed = float(np.linalg.norm(yd))
+    u = yd / max(speed, MIN_SPEED)
+    y = np.asarray(y, np.float64) + (CONTACT_MARGIN + CLOSING_SPEED * lead_time) * u
+    yd = yd - min(CLOSING_SPEED, speed / 2) * u
+    rob, dt = params["robot"], params["timing"]["dt"]
     for key, v in (("initial.position", y), ("initial.velocity", yd), ("initial.ee_position", c),
-                   ("initial.ee_velocity", cd), ("object.rolling_friction", float(np.clip(friction, 0.0, MU_MAX)))):
+                   ("initial.ee_velocity", cd), ("object.rolling_friction", float(np.clip(friction, 0.0, MU_MAX))),
+                   ("robot.max_acceleration", acceleration * float(rob["max_acceleration"])),
+                   ("timing.dt", [min(MIN_STEP, float(dt[0])), float(dt[1])])):
         params = scenario.set_path(params, key, np.asarray(v, np.float64))
     return params
 
@@ -170,7 +205,7 @@ class Pipeline:
         def plan_for(who, k_switch, first):
             """Fit, predict the state at k_switch, plan all aware members (who: those that act on theirs)."""
             t_switch, fit_s = k_switch * dt, 0.0
-            fresh = {}
+            state = {}                       # member -> the task's arguments but `acceleration`
             for b in who:
                 t0 = time.perf_counter()
                 est = estimation.fit(*samples[b])
@@ -182,23 +217,36 @@ class Pipeline:
                 if np.linalg.norm(yd) < MIN_SPEED:
                     continue
                 c, cd = (np.asarray(refs[b].c[k_switch], np.float64), np.asarray(refs[b].cd[k_switch], np.float64))
-                tasks[b], fresh[b] = task(self.params, y, yd, c, cd, est.friction), first
-            acting = [b for b in who if b in fresh]
-            if not acting:
+                lead = contact_at[b] - t_switch if plans[b] else self.planning.guess_contact_time(
+                    task(self.params, y, yd, c, cd, est.friction))
+                state[b] = (y, yd, c, cd, est.friction, lead)
+            if not state:
                 return
-            order = [b for b in aware if b in tasks] if self.planning.batched else acting
-            got, solve_s = self.planning.solve([tasks[b] for b in order],
-                                               [plans[b][-1][1].x if plans[b] else None for b in order],
-                                               [fresh.get(b, not plans[b]) for b in order])
-            latency.append((fit_s, solve_s, len(acting)))
-            for b, p in zip(order, got):
-                if b in acting:
-                    attempts.append((b, t_switch, p.status, p.iterations))
-                if b in acting and (p.status == "converged" or first):
+
+            def solve(share, acting):
+                """{member: Plan} of `acting` from the default guess (batched: every planned member, the
+                others from their plan in force), and the seconds of the call."""
+                new = {b: task(self.params, *state[b], acceleration=share) for b in acting}
+                order = [b for b in aware if b in new or b in tasks] if self.planning.batched else acting
+                got, seconds = self.planning.solve([new.get(b, tasks.get(b)) for b in order],
+                                                   [None if b in new else plans[b][-1][1].x for b in order],
+                                                   [b in new for b in order])
+                return {b: (new[b], p) for b, p in zip(order, got) if b in new}, seconds
+
+            got, solve_s = solve(RESERVE, list(state))
+            retry = [b for b, (_, p) in got.items() if p.status != "converged"]
+            if retry:                        # at the full limit: the reserve is for this
+                more, seconds = solve(1.0, retry)
+                solve_s += seconds
+                got.update({b: more[b] for b in retry if more[b][1].status == "converged"})
+            latency.append((fit_s, solve_s, len(state)))
+            for b, (tk, p) in got.items():
+                attempts.append((b, t_switch, p.status, p.iterations))
+                if p.status == "converged" or first:
                     new = stream.stream(simulate.reference(p, sc, T, start=t_switch), dt)
                     refs[b] = stream.splice(refs[b], new, k_switch, dt)
                     plans[b].append((t_switch, p))
-                    contact_at[b] = t_switch + p.contact_start
+                    tasks[b], contact_at[b] = tk, t_switch + p.contact_start
 
         progress = tqdm(total=T, unit="step", desc="rollouts", disable=not bar, file=sys.stderr)
         while k < T:

@@ -4,7 +4,7 @@
 
 Times, after compilation, (a) the fit of a 0.2 s window of 100 Hz positions (sims.estimation),
 (b) the first plan from the default guess (the pipeline's planner call, jaxto.replanning.Planning:
-the osqp Planner by default, with its continuation in μ_r; --qp jax: the jitted JitPlanner),
+the osqp Planner by default; --qp jax: the jitted JitPlanner; the task as the pipeline builds it),
 (c) a re-plan 50 ms later from a moving end-effector, warm-started from the previous plan, and
 (d) the same re-plan from the default guess. Medians over N noisy windows.
 """
