@@ -152,6 +152,18 @@ def task(params, y, yd, c, cd, friction, lead_time=0.0, acceleration=RESERVE):
     return params
 
 
+def matchable(params):
+    """Whether the tip can still match the object's speed before the gap between them closes, within the
+    task's acceleration limit (1-D along the motion, bang-bang): planning a task that fails this check
+    only costs SQP iterations towards `infeasible`."""
+    ini = params["initial"]
+    yd = np.asarray(ini["velocity"])
+    u = yd / np.linalg.norm(yd)
+    gap = (np.asarray(ini["ee_position"]) - np.asarray(ini["position"])) @ u - float(params["object"]["half_size"])
+    closing = (yd - np.asarray(ini["ee_velocity"])) @ u
+    return closing <= 0 or (gap > 0 and closing**2 / (2 * gap) <= float(params["robot"]["max_acceleration"]))
+
+
 class Outcome(NamedTuple):
     trace: Trace                 # (B, T, ...)
     time: np.ndarray             # (T,) time of each row
@@ -223,20 +235,22 @@ class Pipeline:
             if not state:
                 return
 
-            def solve(share, acting):
-                """{member: Plan} of `acting` from the default guess (batched: every planned member, the
-                others from their plan in force), and the seconds of the call."""
-                new = {b: task(self.params, *state[b], acceleration=share) for b in acting}
-                order = [b for b in aware if b in new or b in tasks] if self.planning.batched else acting
+            def solve(shares):
+                """{member: (task, Plan)} of the members in `shares` (member -> share of the acceleration limit),
+                from the default guess (batched: with every planned member, the others from their plan in
+                force), and the seconds of the call."""
+                new = {b: task(self.params, *state[b], acceleration=a) for b, a in shares.items()}
+                order = [b for b in aware if b in new or b in tasks] if self.planning.batched else list(new)
                 got, seconds = self.planning.solve([new.get(b, tasks.get(b)) for b in order],
                                                    [None if b in new else plans[b][-1][1].x for b in order],
                                                    [b in new for b in order])
                 return {b: (new[b], p) for b, p in zip(order, got) if b in new}, seconds
 
-            got, solve_s = solve(RESERVE, list(state))
-            retry = [b for b, (_, p) in got.items() if p.status != "converged"]
+            shares = {b: RESERVE if matchable(task(self.params, *state[b])) else 1.0 for b in state}
+            got, solve_s = solve(shares)
+            retry = [b for b, (_, p) in got.items() if p.status != "converged" and shares[b] < 1.0]
             if retry:                        # at the full limit: the reserve is for this
-                more, seconds = solve(1.0, retry)
+                more, seconds = solve({b: 1.0 for b in retry})
                 solve_s += seconds
                 got.update({b: more[b] for b in retry if more[b][1].status == "converged"})
             latency.append((fit_s, solve_s, len(state)))
