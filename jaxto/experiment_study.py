@@ -1,8 +1,9 @@
 """Open loop against closed-loop re-planning under velocity-estimation error (`jaxto experiment --spread`).
 
 For each ε on a grid over ±S, two members run the experiment pipeline in one batch: the open-loop
-plan (planned once for ẏ_fit / (1 + ε), played on its own clock) and the same first plan re-planned
-at HZ during the approach. Success is jaxto.robustness's: halted, contact kept, not diverged, and
+plan (planned once for ẏ_fit / (1 + ε), played on its own clock) and a member that plans for the
+same estimate and re-plans at HZ during the approach (its plans made for jaxto.replanning's phantom
+object, within its acceleration reserve). Success is jaxto.robustness's: halted, contact kept, not diverged, and
 a peak force within FORCE_FACTOR × the plan's planned peak (the plan in force at contact). The
 summary also counts the re-plans by SQP status (a re-plan that did not converge is dropped).
 """

@@ -14,8 +14,10 @@ Times run from the moment the object enters the tracking window:
   one plays on). Re-planning stops at the first measured contact, or once the current plan's
   contact is less than COMMIT after t⁺.
 
-Every plan is made for a phantom object slightly ahead and slower (`task`), within RESERVE of the
-acceleration limit (a plan that does not converge so is retried at the full limit), with ΔT ≥ MIN_STEP.
+A member that re-plans makes every plan, its first included, for a phantom object slightly ahead
+and slower (`closed_loop_task`), within RESERVE of the acceleration limit (a plan that does not
+converge so is retried at the full limit), with ΔT ≥ MIN_STEP; an open-loop member plans the task
+as estimated.
 
 Members: "aware" with a velocity-estimation error ε (the first plan is for ẏ_fit / (1 + ε), so the
 true speed is the planned one × (1 + ε), as in jaxto.robustness; re-estimates carry only their own
@@ -123,30 +125,35 @@ class Planning:
         return plans, seconds
 
 
-def task(params, y, yd, c, cd, friction, lead_time=0.0, acceleration=RESERVE):
-    """The planning task from a predicted object state and the end-effector's (commanded) state, with
-    `acceleration` × the scenario's acceleration limit and ΔT ≥ MIN_STEP.
+def task(params, y, yd, c, cd, friction):
+    """The planning task from a predicted object state and the end-effector's (commanded) state."""
+    for key, v in (("initial.position", y), ("initial.velocity", yd), ("initial.ee_position", c),
+                   ("initial.ee_velocity", cd), ("object.rolling_friction", float(np.clip(friction, 0.0, MU_MAX)))):
+        params = scenario.set_path(params, key, np.asarray(v, np.float64))
+    return params
 
-    The plan is made for a phantom: CLOSING_SPEED slower than the object and CONTACT_MARGIN +
-    CLOSING_SPEED · lead_time ahead of it (lead_time: the expected time to contact), so that the
-    real object meets the tip after the planned contact, closing at about CLOSING_SPEED. Why: the
-    planned approach ends with the tip turning at up to a_max to match the object's speed at the
-    contact instant, so an object early by e meets it at sqrt(2 a_max e) (0.25 mm: 67 N on `halt`,
-    contact lost), while one that is late meets a tip riding on at its speed; with the margin only
-    (no closing speed) the tip then slows as the planned force rises, and 2.5 mm late meets it at
-    40 N. With both (margin 1 mm), `halt` at 0.63 m/s (C engine, known offsets of the object) kept the
-    peak within 3x the planned 14 N from 1.5 mm ahead to 3 mm behind the predicted position;
-    CONTACT_MARGIN = 2 mm centres that window on the prediction.
+
+def closed_loop_task(params, y, yd, c, cd, friction, lead_time, acceleration=RESERVE):
+    """The task of a member that re-plans: `task` for a phantom of the object, within `acceleration` ×
+    the scenario's acceleration limit, with ΔT ≥ MIN_STEP.
+
+    The phantom is CLOSING_SPEED slower than the object and CONTACT_MARGIN + CLOSING_SPEED ·
+    lead_time ahead of it (lead_time: the expected time to contact), so that the real object meets
+    the tip after the planned contact, closing at about CLOSING_SPEED. Why: the planned approach
+    ends with the tip turning at up to a_max to match the object's speed at the contact instant, so
+    an object early by e meets it at about sqrt(2 a_max e) (on `halt` at 0.63 m/s, C engine, known
+    offsets: 0.5 mm early, 135 N against 14 N planned), while one that is late meets a tip riding on
+    at its speed; with a margin only the tip then slows as the planned force rises (3 mm late: 46 N).
+    With both, the peak stayed within 3x the planned from 2.5 mm ahead to 2 mm behind the predicted
+    position (24 N at the prediction: the closing speed's price).
     """
     yd = np.asarray(yd, np.float64)
     speed = float(np.linalg.norm(yd))
     u = yd / max(speed, MIN_SPEED)
     y = np.asarray(y, np.float64) + (CONTACT_MARGIN + CLOSING_SPEED * lead_time) * u
-    yd = yd - min(CLOSING_SPEED, speed / 2) * u
+    params = task(params, y, yd - min(CLOSING_SPEED, speed / 2) * u, c, cd, friction)
     rob, dt = params["robot"], params["timing"]["dt"]
-    for key, v in (("initial.position", y), ("initial.velocity", yd), ("initial.ee_position", c),
-                   ("initial.ee_velocity", cd), ("object.rolling_friction", float(np.clip(friction, 0.0, MU_MAX))),
-                   ("robot.max_acceleration", acceleration * float(rob["max_acceleration"])),
+    for key, v in (("robot.max_acceleration", acceleration * float(rob["max_acceleration"])),
                    ("timing.dt", [min(MIN_STEP, float(dt[0])), float(dt[1])])):
         params = scenario.set_path(params, key, np.asarray(v, np.float64))
     return params
@@ -209,7 +216,8 @@ class Pipeline:
         samples = [([], []) for _ in range(B)]
         estimates, plans, latency, attempts = [None] * B, [[] for _ in range(B)], [], []
         tasks, contact_at = {}, {b: np.inf for b in aware}
-        replanning = {b for b in aware if members[b].replan and replan_hz > 0}
+        closed = frozenset(b for b in aware if members[b].replan and replan_hz > 0)
+        replanning = set(closed)
         k_window, k_plan = int(round(WINDOW / dt)), int(round((WINDOW + BUDGET) / dt))
         period = seg * max(1, int(round(estimation.SENSING_RATE / replan_hz))) if replan_hz > 0 else 0
         parts, k = [], 0
@@ -229,9 +237,10 @@ class Pipeline:
                 if np.linalg.norm(yd) < MIN_SPEED:
                     continue
                 c, cd = (np.asarray(refs[b].c[k_switch], np.float64), np.asarray(refs[b].cd[k_switch], np.float64))
-                lead = contact_at[b] - t_switch if plans[b] else self.planning.guess_contact_time(
-                    task(self.params, y, yd, c, cd, est.friction))
-                state[b] = (y, yd, c, cd, est.friction, lead)
+                state[b] = (y, yd, c, cd, est.friction)
+                if b in closed:              # the expected time to contact
+                    state[b] += (contact_at[b] - t_switch if plans[b]
+                                 else self.planning.guess_contact_time(task(self.params, *state[b])),)
             if not state:
                 return
 
@@ -239,14 +248,16 @@ class Pipeline:
                 """{member: (task, Plan)} of the members in `shares` (member -> share of the acceleration limit),
                 from the default guess (batched: with every planned member, the others from their plan in
                 force), and the seconds of the call."""
-                new = {b: task(self.params, *state[b], acceleration=a) for b, a in shares.items()}
+                new = {b: closed_loop_task(self.params, *state[b], acceleration=a) if b in closed
+                       else task(self.params, *state[b]) for b, a in shares.items()}
                 order = [b for b in aware if b in new or b in tasks] if self.planning.batched else list(new)
                 got, seconds = self.planning.solve([new.get(b, tasks.get(b)) for b in order],
                                                    [None if b in new else plans[b][-1][1].x for b in order],
                                                    [b in new for b in order])
                 return {b: (new[b], p) for b, p in zip(order, got) if b in new}, seconds
 
-            shares = {b: RESERVE if matchable(task(self.params, *state[b])) else 1.0 for b in state}
+            shares = {b: RESERVE if b in closed and matchable(closed_loop_task(self.params, *state[b])) else 1.0
+                      for b in state}
             got, solve_s = solve(shares)
             retry = [b for b, (_, p) in got.items() if p.status != "converged" and shares[b] < 1.0]
             if retry:                        # at the full limit: the reserve is for this
