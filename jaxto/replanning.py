@@ -59,9 +59,12 @@ RESERVE = 0.85     # plans use this share of robot.max_acceleration: the planned
 MAX_ITERATIONS = 30                          # SQP iterations (a jitted batch waits for its slowest member)
 QPS = ("osqp", "jax")
 MIN_SPEED = 0.05                             # m/s: no plan for an object (predicted) this slow
-CONTACT_MARGIN = 2e-3     # m and m/s: every plan is made for a phantom of the object, CLOSING_SPEED slower and so far
-CLOSING_SPEED = 0.01      # ahead that at the planned contact the real object is CONTACT_MARGIN behind the tip, closing
-                          # at CLOSING_SPEED (see `task`)
+WORKSPACE_RESERVE = 5e-3  # m: the far end of the workspace along the motion is this much nearer in a re-planning member's
+                          # tasks: its object arrives late and faster than the phantom, and pushed the tip up to 11 mm
+                          # beyond the planned halt (1 mm beyond the 1 cm tolerance of `halted`)
+CONTACT_MARGIN = 1.5e-3   # m and m/s: a re-planning member plans for a phantom of the object, CLOSING_SPEED slower and
+CLOSING_SPEED = 0.01      # so far ahead that at the planned contact the real object is CONTACT_MARGIN behind the tip,
+                          # closing at CLOSING_SPEED (`closed_loop_task`)
 MU_MAX = 0.01      # the fitted μ_r is clipped to [0, MU_MAX] for planning (a prior on the cart): from the
                    # default guess the first plans of the ±20/30 % study converged 16/16 at μ_r = 0.01, 10/16 at 0.02
 
@@ -135,7 +138,8 @@ def task(params, y, yd, c, cd, friction):
 
 def closed_loop_task(params, y, yd, c, cd, friction, lead_time, acceleration=RESERVE):
     """The task of a member that re-plans: `task` for a phantom of the object, within `acceleration` ×
-    the scenario's acceleration limit, with ΔT ≥ MIN_STEP.
+    the scenario's acceleration limit and WORKSPACE_RESERVE short of the workspace's far end, with
+    ΔT ≥ MIN_STEP.
 
     The phantom is CLOSING_SPEED slower than the object and CONTACT_MARGIN + CLOSING_SPEED ·
     lead_time ahead of it (lead_time: the expected time to contact), so that the real object meets
@@ -144,8 +148,8 @@ def closed_loop_task(params, y, yd, c, cd, friction, lead_time, acceleration=RES
     an object early by e meets it at about sqrt(2 a_max e) (on `halt` at 0.63 m/s, C engine, known
     offsets: 0.5 mm early, 135 N against 14 N planned), while one that is late meets a tip riding on
     at its speed; with a margin only the tip then slows as the planned force rises (3 mm late: 46 N).
-    With both, the peak stayed within 3x the planned from 2.5 mm ahead to 2 mm behind the predicted
-    position (24 N at the prediction: the closing speed's price).
+    With both, the peak stayed within 3x the planned from 2 mm ahead to 2.5 mm behind the predicted
+    position (21 N at the prediction: the closing speed's price).
     """
     yd = np.asarray(yd, np.float64)
     speed = float(np.linalg.norm(yd))
@@ -154,6 +158,8 @@ def closed_loop_task(params, y, yd, c, cd, friction, lead_time, acceleration=RES
     params = task(params, y, yd - min(CLOSING_SPEED, speed / 2) * u, c, cd, friction)
     rob, dt = params["robot"], params["timing"]["dt"]
     for key, v in (("robot.max_acceleration", acceleration * float(rob["max_acceleration"])),
+                   ("robot.workspace_hi", np.asarray(rob["workspace_hi"]) - WORKSPACE_RESERVE * np.maximum(u, 0.0)),
+                   ("robot.workspace_lo", np.asarray(rob["workspace_lo"]) - WORKSPACE_RESERVE * np.minimum(u, 0.0)),
                    ("timing.dt", [min(MIN_STEP, float(dt[0])), float(dt[1])])):
         params = scenario.set_path(params, key, np.asarray(v, np.float64))
     return params
