@@ -14,8 +14,8 @@ Times run from the moment the object enters the tracking window:
   one plays on). Re-planning stops at the first measured contact, or once the current plan's
   contact is less than COMMIT after t⁺.
 
-A member that re-plans makes every plan, its first included, for a phantom object slightly ahead
-and slower (`closed_loop_task`), within RESERVE of the acceleration limit (a plan that does not
+A member that re-plans makes every plan, its first included, for a phantom object slightly ahead,
+slower and lighter (`closed_loop_task`), within RESERVE of the acceleration limit (a plan that does not
 converge so is retried at the full limit), with ΔT ≥ MIN_STEP; an open-loop member plans the task
 as estimated.
 
@@ -65,6 +65,7 @@ WORKSPACE_RESERVE = 5e-3  # m: the far end of the workspace along the motion is 
 CONTACT_MARGIN = 1.5e-3   # m and m/s: a re-planning member plans for a phantom of the object, CLOSING_SPEED slower and
 CLOSING_SPEED = 0.01      # so far ahead that at the planned contact the real object is CONTACT_MARGIN behind the tip,
                           # closing at CLOSING_SPEED (`closed_loop_task`)
+SHORTFALL = 0.03          # the phantom is this much lighter: the planned impulse falls short of the object's momentum
 MU_MAX = 0.01      # the fitted μ_r is clipped to [0, MU_MAX] for planning (a prior on the cart): from the
                    # default guess the first plans of the ±20/30 % study converged 16/16 at μ_r = 0.01, 10/16 at 0.02
 
@@ -149,7 +150,10 @@ def closed_loop_task(params, y, yd, c, cd, friction, lead_time, acceleration=RES
     offsets: 0.5 mm early, 135 N against 14 N planned), while one that is late meets a tip riding on
     at its speed; with a margin only the tip then slows as the planned force rises (3 mm late: 46 N).
     With both, the peak stayed within 3x the planned from 2 mm ahead to 2.5 mm behind the predicted
-    position (21 N at the prediction: the closing speed's price).
+    position (21 N at the prediction: the closing speed's price). The phantom is also SHORTFALL
+    lighter, so that the object keeps a little momentum at the end of the plan and rests against the
+    tip, which then holds still without a force offset: a late object was otherwise halted a few ms
+    early, pushed back and drifted 1.1 mm off the tip (contact lost, not halted).
     """
     yd = np.asarray(yd, np.float64)
     speed = float(np.linalg.norm(yd))
@@ -157,7 +161,8 @@ def closed_loop_task(params, y, yd, c, cd, friction, lead_time, acceleration=RES
     y = np.asarray(y, np.float64) + (CONTACT_MARGIN + CLOSING_SPEED * lead_time) * u
     params = task(params, y, yd - min(CLOSING_SPEED, speed / 2) * u, c, cd, friction)
     rob, dt = params["robot"], params["timing"]["dt"]
-    for key, v in (("robot.max_acceleration", acceleration * float(rob["max_acceleration"])),
+    for key, v in (("object.mass", (1.0 - SHORTFALL) * float(params["object"]["mass"])),
+                   ("robot.max_acceleration", acceleration * float(rob["max_acceleration"])),
                    ("robot.workspace_hi", np.asarray(rob["workspace_hi"]) - WORKSPACE_RESERVE * np.maximum(u, 0.0)),
                    ("robot.workspace_lo", np.asarray(rob["workspace_lo"]) - WORKSPACE_RESERVE * np.minimum(u, 0.0)),
                    ("timing.dt", [min(MIN_STEP, float(dt[0])), float(dt[1])])):
