@@ -149,7 +149,7 @@ def closed_loop_task(params, y, yd, c, cd, friction, lead_time, acceleration=RES
     an object early by e meets it at about sqrt(2 a_max e) (on `halt` at 0.63 m/s, C engine, known
     offsets: 0.5 mm early, 135 N against 14 N planned), while one that is late meets a tip riding on
     at its speed; with a margin only the tip then slows as the planned force rises (3 mm late: 46 N).
-    With both, the peak stayed within 3x the planned from 2 mm ahead to 2.5 mm behind the predicted
+    With both, the peak stayed within 3x the planned from 2 mm ahead to 3 mm behind the predicted
     position (21 N at the prediction: the closing speed's price). The phantom is also SHORTFALL
     lighter, so that the object keeps a little momentum at the end of the plan and rests against the
     tip, which then holds still without a force offset: a late object was otherwise halted a few ms
