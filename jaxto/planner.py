@@ -59,7 +59,8 @@ class Planner:
         t0 = time.perf_counter()
         lo, hi, guess = self._start(params)
         x0 = guess if x0 is None else x0
-        res = solvers.run(SQP(self.nlp, lo, hi, params, self.options), x0)
+        self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=getattr(self, "_sqp", None))
+        res = solvers.run(self._sqp, x0)
         plan = self.to_plan(res, params)
         plan.solve_seconds = time.perf_counter() - t0
         return plan

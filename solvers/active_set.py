@@ -32,14 +32,19 @@ class ActiveSetPolish:
         self.ladder = Ladder()
         self.refine = 2
         self.consistency = 1e-3   # a working set whose rows the KKT solve cannot meet: dependent, inconsistent
+        self._kkt_pattern()
 
-    def guess(self, a_data, l, u, x, y):
-        """Working set (upper, lower masks) guessed from an approximate primal-dual QP solution."""
+    def reset(self):
+        self.ladder.reset()
+
+    def guess(self, a_data, l, u, x, y, tol=1e-6):
+        """Working set (upper, lower masks) guessed from an approximate primal-dual QP solution:
+        the rows met to `tol` (relative) whose multiplier has the right sign."""
         ax = self.a.matrix(a_data) @ x
         fin_u, fin_l = np.isfinite(u), np.isfinite(l)
         scale = 1.0 + np.abs(np.where(fin_u, u, 0)) + np.abs(np.where(fin_l, l, 0))
-        upper = fin_u & (u - ax <= 1e-6 * scale) & (y > -1e-6)
-        lower = fin_l & (ax - l <= 1e-6 * scale) & (y < 1e-6) & ~upper
+        upper = fin_u & (u - ax <= tol * scale) & (y > -1e-6)
+        lower = fin_l & (ax - l <= tol * scale) & (y < 1e-6) & ~upper
         return upper, lower
 
     def __call__(self, h_data, g, a_data, l, u, working, floor=0.0):
@@ -56,9 +61,10 @@ class ActiveSetPolish:
         lower &= ~eq & fin_l & ~upper
         h_data = np.asarray(h_data, float)
         a_data = np.asarray(a_data, float)
-        for _ in range(self.rounds):
+        block, worst = True, np.inf
+        for rounds in range(self.rounds):
             w = np.flatnonzero(eq | upper | lower)
-            sol = self._solve(h_data, a_data, w, g, np.where(eq | upper, u, l)[w], floor)
+            sol = self._solve(h_data, a_data, w, g, np.where(eq | upper, u, l)[w], floor, shrink=rounds == 0)
             if sol is None:
                 return None
             d, yw = sol
@@ -68,55 +74,81 @@ class ActiveSetPolish:
             target = np.where(eq | upper, u, l)
             if np.max(np.abs(r[w] - target[w]) / scale[w], initial=0.0) > self.consistency:
                 return None        # inconsistent working set (dependent rows, an infeasible QP)
-            over = np.where(fin_u & ~eq & ~upper, (r - u) / scale, 0.0)
-            under = np.where(fin_l & ~eq & ~lower, (l - r) / scale, 0.0)
             if m == 0:                          # nothing but the objective: the Newton step
                 return d, y, (upper, lower)
+            over = np.where(fin_u & ~eq & ~upper, (r - u) / scale, 0.0)
+            under = np.where(fin_l & ~eq & ~lower, (l - r) / scale, 0.0)
+            wrong = np.where(upper, -y, 0.0) + np.where(lower, y, 0.0)
             k_over, k_under = int(np.argmax(over)), int(np.argmax(under))
             if max(over[k_over], under[k_under]) > 1e-9:
+                # add the most violated row; one at a time, since adding every violated row at
+                # once made dependent, inconsistent working sets on halt_push
                 if over[k_over] >= under[k_under]:
                     upper[k_over] = True
                 else:
                     lower[k_under] = True
                 continue
-            wrong = np.where(upper, -y, 0.0) + np.where(lower, y, 0.0)
-            k = int(np.argmax(wrong))
-            if wrong[k] <= 1e-9 * max(1.0, np.max(np.abs(y))):
+            drop = wrong > 1e-9 * max(1.0, np.max(np.abs(y)))
+            if not drop.any():
                 return d, y, (upper, lower)
-            upper[k] = lower[k] = False
+            # drop every wrong-signed row at once while that leaves fewer of them than before,
+            # else the most wrong-signed one (the textbook rule, which cannot cycle as easily)
+            block = block and drop.sum() < worst
+            worst = min(worst, drop.sum())
+            if not block:
+                drop = np.arange(m) == int(np.argmax(wrong))
+            upper &= ~drop
+            lower &= ~drop
         return None
 
-    def _solve(self, h_data, a_data, w, g, b, floor=0.0):
-        """(d, y_W) of the KKT system on the working set w, its upper triangle assembled as one COO."""
-        n, k = self.n, len(w)
-        pos = np.full(self.m, -1)
-        pos[w] = np.arange(k)
-        sel = pos[self._a_rows] >= 0
-        diag = np.arange(n + k)
-        rows = np.concatenate([self.h_rows, self._a_cols[sel], diag])
-        cols = np.concatenate([self.h_cols, n + pos[self._a_rows[sel]], diag])
-        fixed = np.concatenate([h_data, a_data[sel]])
-        reg = np.concatenate([np.zeros(n), np.full(k, -EPS_REG)])
+    def _kkt_pattern(self):
+        """The upper triangle of the KKT matrix over *all* m rows, as a fixed CSC pattern: H, Aᵀ and
+        the diagonal.  A row outside the working set has its A entries zeroed and −1 on the
+        diagonal (its multiplier is then 0), so every working set factorises on one pattern."""
+        n, m = self.n, self.m
+        diag = np.arange(n + m)
+        rows = np.concatenate([self.h_rows, self._a_cols, diag])
+        cols = np.concatenate([self.h_cols, n + self._a_rows, diag])
+        key = cols * (n + m) + rows
+        uniq, self._slot = np.unique(key, return_inverse=True)
+        self._indices = (uniq % (n + m)).astype(np.int32)
+        self._indptr = np.searchsorted(uniq // (n + m), np.arange(n + m + 1)).astype(np.int32)
+
+    def _solve(self, h_data, a_data, w, g, b, floor=0.0, shrink=True):
+        """(d, y_W) of the KKT system on the working set w (its rows of b), on the fixed pattern."""
+        n, m = self.n, self.m
+        inw = np.zeros(m, bool)
+        inw[w] = True
+        row_diag = np.where(inw, -EPS_REG, -1.0)
+        fixed = np.concatenate([h_data, np.where(inw[self._a_rows], a_data, 0.0)])
+        size = n + m
 
         def build(delta):
-            shift = np.concatenate([np.full(n, delta), reg[n:]])
-            return sp.csc_matrix((np.concatenate([fixed, shift]), (rows, cols)), shape=(n + k, n + k))
+            vals = np.concatenate([fixed, np.full(n, delta), row_diag])
+            data = np.bincount(self._slot, weights=vals, minlength=len(self._indices))
+            return sp.csc_matrix((data, self._indices, self._indptr), shape=(size, size))
 
         try:
-            delta, fac = self.ladder.search(build, n, floor)
+            delta, fac = self.ladder.search(build, n, floor, shrink)
         except FloatingPointError:
             return None
         upper = build(delta)
-        off = sp.triu(upper, 1)
-        d_un = upper.diagonal() - np.concatenate([np.zeros(n), reg[n:]])   # the unregularised diagonal
+        # the unregularised KKT operator (rows outside w keep their −1): U + Uᵀ − diag(U) + εI_w
+        diag = -upper.diagonal() + np.concatenate([np.zeros(n), np.where(inw, EPS_REG, 0.0)])
 
         def kkt(v):
-            return off @ v + off.T @ v + d_un * v
+            return upper @ v + upper.T @ v + diag * v
 
-        rhs = np.concatenate([-g, b])
+        rhs = np.zeros(size)
+        rhs[:n] = -g
+        rhs[n + np.asarray(w)] = b
         sol = fac.solve(rhs)
+        tol = 1e-13 * (1.0 + np.max(np.abs(rhs)))
         for _ in range(self.refine):          # iterative refinement against the unregularised KKT system
-            sol = sol + fac.solve(rhs - kkt(sol))
+            res = rhs - kkt(sol)
+            if not np.max(np.abs(res)) > tol:
+                break
+            sol = sol + fac.solve(res)
         if not np.all(np.isfinite(sol)):
             return None
-        return sol[:n], sol[n:]
+        return sol[:n], sol[n:][w]

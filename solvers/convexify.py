@@ -3,7 +3,8 @@
 Used twice by the SQP: H + δI ≻ 0 for the convex QP that OSQP solves, and the KKT matrix of
 the exact Hessian on the active set with inertia (n, m), which holds when H + δI is positive
 definite on the null space of the active constraints (as IPOPT's inertia correction).  The
-inertia comes from a sparse LDLᵀ (qdldl).
+inertia comes from a sparse LDLᵀ (qdldl).  A `Factor` keeps qdldl's ordering and symbolic
+analysis for a fixed pattern, so a new matrix of that pattern costs a numeric factorisation only.
 """
 from __future__ import annotations
 
@@ -13,16 +14,26 @@ import qdldl
 DELTA_MIN, DELTA_FIRST, DELTA_MAX = 1e-8, 1e-4, 1e10
 
 
-def positive_pivots(upper_csc):
-    """(number of positive pivots, factor) of a symmetric matrix given by its upper triangle; (−1, None) on breakdown."""
-    try:
-        f = qdldl.Solver(upper_csc, upper=True)
-        dvec = f.factors()[1]
-    except Exception:
-        return -1, None
-    if not np.all(np.isfinite(dvec)) or np.any(dvec == 0):
-        return -1, None
-    return int(np.sum(dvec > 0)), f
+class Factor:
+    """LDLᵀ of symmetric matrices of one fixed sparsity pattern (given by their upper triangle)."""
+
+    def __init__(self):
+        self._solver = None
+
+    def positive_pivots(self, upper_csc):
+        """(number of positive pivots, the qdldl solver) of this matrix; (−1, None) on breakdown."""
+        try:
+            if self._solver is None:
+                self._solver = qdldl.Solver(upper_csc, upper=True)
+            else:
+                self._solver.update(upper_csc, upper=True)
+            dvec = self._solver.factors()[1]
+        except Exception:
+            self._solver = None              # start afresh: a failed update leaves no usable factor
+            return -1, None
+        if not np.all(np.isfinite(dvec)) or np.any(dvec == 0):
+            return -1, None
+        return int(np.sum(dvec > 0)), self._solver
 
 
 class Ladder:
@@ -30,12 +41,19 @@ class Ladder:
 
     def __init__(self):
         self.last = 0.0
+        self.factor = Factor()
 
-    def search(self, build, wanted, floor=0.0):
-        """build(δ) → upper CSC; returns (δ, factor) with `wanted` positive pivots and δ ≥ floor."""
-        delta = max(floor, 0.0 if self.last == 0.0 else self.last / 3.0)
+    def reset(self):
+        """Forget the last δ (a new solve starts as from scratch); the factor's pattern stays."""
+        self.last = 0.0
+
+    def search(self, build, wanted, floor=0.0, shrink=True):
+        """build(δ) → upper CSC (one pattern for every δ and call); returns (δ, qdldl solver) with
+        `wanted` positive pivots and δ ≥ floor.  shrink=False starts at the last δ itself (for a
+        matrix that differs little from the last one, where δ_last/3 mostly fails)."""
+        delta = max(floor, 0.0 if self.last == 0.0 else self.last / (3.0 if shrink else 1.0))
         while delta <= DELTA_MAX:
-            pos, fac = positive_pivots(build(max(delta, DELTA_MIN)))
+            pos, fac = self.factor.positive_pivots(build(max(delta, DELTA_MIN)))
             if pos == wanted:
                 if floor == 0.0:
                     self.last = delta

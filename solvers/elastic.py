@@ -27,6 +27,9 @@ class ElasticQP:
         self.ns = ns
         self._backend = OSQPBackend(p_rows, p_cols, self._rows, self._cols, n + ns, me + mi + nb + ns)
 
+    def reset(self):
+        self._backend.reset()
+
     def solve(self, p_data, d, l, u, nu) -> QPSolution:
         n, me, mi, nb = self.sizes
         a = np.concatenate([d["je"], self._slack_signs[:me], self._slack_signs[me:2 * me],

@@ -11,6 +11,7 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
+RHO = 0.1              # OSQP's default initial ρ
 STATUS = {"solved": "solved", "solved inaccurate": "inaccurate",
           "primal infeasible": "infeasible", "primal infeasible inaccurate": "infeasible",
           "dual infeasible": "unbounded", "dual infeasible inaccurate": "unbounded",
@@ -61,6 +62,11 @@ class OSQPBackend:
         self.A = CSCLayout(a_rows, a_cols, (m, n))
         self.settings = {**DEFAULTS, **settings}
         self._solver = None
+        self._fresh = False
+
+    def reset(self):
+        """Make the next solve start as a fresh setup would (x = y = 0, the initial ρ), keeping the setup."""
+        self._fresh = True
 
     def solve(self, q, l, u, p_data=None, a_data=None, x0=None, y0=None) -> QPSolution:
         """Solve with new vectors; new matrix values when given (None keeps the last ones)."""
@@ -77,10 +83,15 @@ class OSQPBackend:
             if self._solver is None:
                 solver = osqp.OSQP()
                 solver.setup(self.P.matrix(p_data), q, self.A.matrix(a_data), l, u, **self.settings)
-                self._solver = solver
+                self._solver, self._fresh = solver, False
             else:
                 new = {} if p_data is None else {"Px": self.P.data(p_data), "Ax": self.A.data(a_data)}
                 self._solver.update(q=q, l=l, u=u, **new)
+                if self._fresh:
+                    self._fresh = False
+                    self._solver.update_settings(rho=self.settings.get("rho", RHO))
+                    if x0 is None:
+                        x0, y0 = np.zeros(n), np.zeros(m)
         except Exception:        # OSQP refuses a non-convex P or a failed factorisation
             self._solver = None
             return failed

@@ -22,11 +22,13 @@ from .qp_osqp import OSQPBackend, QPSolution
 
 DEFAULTS = dict(max_iterations=200, feasibility_tol=1e-8, stationarity_tol=1e-6,
                 complementarity_tol=1e-6, armijo=1e-4, max_backtracks=12, nu_max=1e8,
-                stall_iterations=6, qp_eps=1e-6, verbose=False, damped_retry=True, convex_retry=True, row_labels=None)
+                stall_iterations=6, qp_eps=1e-3, qp_polish=False, verbose=False, damped_retry=True, convex_retry=True, row_labels=None)
 
 
 class SQP:
-    def __init__(self, nlp, lower, upper, params, options=None):
+    def __init__(self, nlp, lower, upper, params, options=None, reuse=None):
+        """reuse: an earlier SQP on the same nlp whose QP solvers and factorisation patterns this one
+        takes over (set up once per structure); its run's state does not carry over."""
         self.o = {**DEFAULTS, **(options or {})}
         self.nlp, self.params = nlp, params
         s = np.asarray(nlp.s)
@@ -34,14 +36,22 @@ class SQP:
         self.bounded = np.flatnonzero(np.isfinite(self.lo) | np.isfinite(self.hi))
         n, me, mi, nb = nlp.n, nlp.m_eq, nlp.m_in, len(self.bounded)
         self.sizes = (n, me, mi, nb)
-        a_rows = np.concatenate([nlp.je.rows, me + nlp.ji.rows, me + mi + np.arange(nb)])
-        a_cols = np.concatenate([nlp.je.cols, nlp.ji.cols, self.bounded])
         eps = self.o["qp_eps"]
-        self.qp = OSQPBackend(nlp.h.rows, nlp.h.cols, a_rows, a_cols, n, me + mi + nb, eps_abs=eps, eps_rel=eps)
-        self.elastic = ElasticQP(nlp.h.rows, nlp.h.cols, nlp.je, nlp.ji, self.bounded, n)
+        self._key = (id(nlp), eps, self.o["qp_polish"], self.bounded.tobytes())
+        if reuse is not None and reuse._key == self._key:
+            self.qp, self.elastic, self.polish = reuse.qp, reuse.elastic, reuse.polish
+            self.convex = reuse.convex
+            for part in (self.qp, self.elastic, self.polish, self.convex):
+                part.reset()
+        else:
+            a_rows = np.concatenate([nlp.je.rows, me + nlp.ji.rows, me + mi + np.arange(nb)])
+            a_cols = np.concatenate([nlp.je.cols, nlp.ji.cols, self.bounded])
+            self.qp = OSQPBackend(nlp.h.rows, nlp.h.cols, a_rows, a_cols, n, me + mi + nb, eps_abs=eps, eps_rel=eps,
+                                  polishing=self.o["qp_polish"])
+            self.elastic = ElasticQP(nlp.h.rows, nlp.h.cols, nlp.je, nlp.ji, self.bounded, n)
+            self.convex = Ladder()
+            self.polish = ActiveSetPolish(nlp.h.rows, nlp.h.cols, self.qp.A, n, me + mi + nb, me)
         self._diag = np.flatnonzero(nlp.h.rows == nlp.h.cols)
-        self.convex = Ladder()
-        self.polish = ActiveSetPolish(nlp.h.rows, nlp.h.cols, self.qp.A, n, me + mi + nb, me)
         self._derivs = nlp.derivatives_jit
         self._values = nlp.values_jit
         eq_scale, in_scale = np.asarray(nlp.eq_scale), np.asarray(nlp.in_scale)

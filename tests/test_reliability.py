@@ -77,12 +77,23 @@ def test_halt_and_push_tasks_converge_and_obey_the_physics(halt_push, mass, spee
     assert abs(plan.traj["y"][-1][1] - float(p["goal"]["position"][1])) <= TOL
 
 
-@pytest.mark.xfail(strict=True, reason="known gap: stalls at max_iterations (J = -19.2413 at 200 iterations) "
-                   "where IPOPT converges to -19.3139; found by a random draw of the test above")
-def test_light_fast_halt_push_converges(halt_push):
+def test_light_fast_halt_push_converges_to_ipopts_optimum(halt_push):
+    """Once a known gap (stalled at J = -19.2413 after 200 iterations; found by a random draw of
+    the test above): converges since the QPs are solved coarsely and polished on the active set."""
+    casadi_peer = pytest.importorskip("casadi_peer")
     planner, params = halt_push
     p = task(params, 8.0, 0.5, 0.25, 1.0, 0.5, 31.0, 6.0, y_goal=0.25 + 0.125 - 0.1)
-    assert planner.solve(p).status == "converged"
+    plan = planner.solve(p)
+    assert plan.status == "converged", plan.info
+    check_physics(planner, p, plan, float(p["robot"]["max_force"]))
+    raw = scenario.read("halt_push")
+    raw["object"]["mass"], raw["initial"]["velocity"][1], raw["force"]["desired"] = 8.0, 0.5, 31.0
+    raw["robot"]["workspace_lo"][1], raw["robot"]["workspace_hi"][1] = 0.25, 1.25
+    raw["initial"]["ee_position"][1], raw["robot"]["max_acceleration"] = 0.75, 6.0
+    raw["goal"]["position"][1] = 0.275
+    ref = casadi_peer.build(raw).solve()
+    assert ref["success"]
+    assert abs(plan.objective - ref["objective"]) <= 1e-6 * max(1.0, abs(ref["objective"]))
 
 
 def test_narrow_halt_push_converges_from_the_default_guess_to_ipopts_optimum(halt_push):
