@@ -31,7 +31,7 @@ class SQP:
         takes over (set up once per structure); its run's state does not carry over."""
         self.o = {**DEFAULTS, **(options or {})}
         self.nlp, self.params = nlp, params
-        s = np.asarray(nlp.s)
+        self._s = s = np.asarray(nlp.s)
         self.lo, self.hi = np.asarray(lower) / s, np.asarray(upper) / s
         self.bounded = np.flatnonzero(np.isfinite(self.lo) | np.isfinite(self.hi))
         n, me, mi, nb = nlp.n, nlp.m_eq, nlp.m_in, len(self.bounded)
@@ -63,7 +63,7 @@ class SQP:
         es, is_ = self._unscale
         v = max(np.max(np.abs(ce) / es, initial=0.0), np.max(np.maximum(ci, 0) / is_, initial=0.0))
         if z is not None:
-            s = np.asarray(self.nlp.s)
+            s = self._s
             v = max(v, np.max(np.maximum(self.lo - z, 0) * s, initial=0.0),
                     np.max(np.maximum(z - self.hi, 0) * s, initial=0.0))
         return float(v)
@@ -76,8 +76,8 @@ class SQP:
         """Scaled stationarity and complementarity at z with multipliers (le, li, lb)."""
         n, me, mi, nb = self.sizes
         r = d["g"].copy()
-        np.add.at(r, self.nlp.je.cols, d["je"] * le[self.nlp.je.rows])
-        np.add.at(r, self.nlp.ji.cols, d["ji"] * li[self.nlp.ji.rows])
+        r += np.bincount(self.nlp.je.cols, d["je"] * le[self.nlp.je.rows], minlength=n)
+        r += np.bincount(self.nlp.ji.cols, d["ji"] * li[self.nlp.ji.rows], minlength=n)
         r[self.bounded] += lb
         s_d = max(100.0, (np.sum(np.abs(le)) + np.sum(np.abs(li)) + np.sum(np.abs(lb)))
                   / max(1, me + mi + nb)) / 100.0
@@ -92,7 +92,7 @@ class SQP:
     # --- the method ------------------------------------------------------------------------
     def init(self, x0):
         n, me, mi, nb = self.sizes
-        z = np.clip(np.asarray(x0, float) / np.asarray(self.nlp.s), self.lo, self.hi)
+        z = np.clip(np.asarray(x0, float) / self._s, self.lo, self.hi)
         return dict(z=z, le=np.zeros(me), li=np.zeros(mi), lb=np.zeros(nb), nu=1.0, it=0,
                     status=None, stall=0, polished=False, best=np.inf, d=None, qp_y=None, qp_x=None)
 
@@ -217,7 +217,7 @@ class SQP:
             st["le"] = old["le"] + t * (y[:me] - old["le"])
             st["li"] = np.maximum(old["li"] + t * (y[me:me + mi] - old["li"]), 0.0)
             st["lb"] = old["lb"] + t * (y[me + mi:] - old["lb"])
-            if np.isfinite(self._merit(z, st["nu"])[0]) and self._evaluate(st):
+            if self._evaluate(st):          # every value and derivative at z finite
                 st["it"] += 1
                 st["t"] = t
                 return True
@@ -274,10 +274,8 @@ class SQP:
 
     def _linear_part(self, d, dz):
         me, mi = self.sizes[1], self.sizes[2]
-        out = np.zeros(me + mi)
-        np.add.at(out, self.nlp.je.rows, d["je"] * dz[self.nlp.je.cols])
-        np.add.at(out, me + self.nlp.ji.rows, d["ji"] * dz[self.nlp.ji.cols])
-        return out
+        return np.concatenate([np.bincount(self.nlp.je.rows, d["je"] * dz[self.nlp.je.cols], minlength=me),
+                               np.bincount(self.nlp.ji.rows, d["ji"] * dz[self.nlp.ji.cols], minlength=mi)])
 
     def _watch_infeasibility(self, st, elastic, viol_before):
         """Elastic steps that stop reducing the violation at the largest ν mean an infeasible problem."""
