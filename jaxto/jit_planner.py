@@ -98,6 +98,9 @@ class JitPlanner:
     def _sqp(self, params, x0):
         lo, hi = self.tr.bounds(params)
         st = self.sqp.solve(x0, lo, hi, params)
+        if not self.structure.friction:       # traced μ_r > 0 on a frictionless pattern: not a solution
+            wrong = jnp.any(params["object"]["rolling_friction"] > 0)
+            st = st._replace(status=jnp.where(wrong, STATUSES.index("failed"), st.status))
         pt = self.implicit.point(st, params, st.status == STATUSES.index("converged"))
         aux = jnp.stack([st.status, st.it, st.viol, st.stat, pt.flag]).astype(float)
         return st, pt, (st.z * self.nlp.s, aux)
@@ -116,6 +119,7 @@ class JitPlanner:
         """A `Plan` of one task, by the jitted solve (compiled on the first call)."""
         from .planner import to_plan
 
+        scenario.check_params(params, self.structure)
         t0 = time.perf_counter()
         sol = jax.block_until_ready(self._plan(params, x0))
         res = Result(x=np.asarray(sol.x), objective=float(sol.objective), status=STATUSES[int(sol.status)],

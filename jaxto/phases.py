@@ -44,6 +44,8 @@ class Structure:
     goal_position: bool = False
     body: object = None           # jaxto.body.Body: the rotating object (object.model = "rigid"); None translates
     robust: object = None         # jaxto.robust.Robust: the [robust] section's constraints; None: canonical
+    friction: bool = True         # derivative patterns with rolling friction (μ_r > 0 allowed); False:
+                                  # μ_r = 0 only, a narrower problem (20-35 % faster solves)
 
     def __post_init__(self):
         if self.dim not in (1, 2, 3):

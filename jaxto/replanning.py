@@ -60,9 +60,11 @@ class Planning:
     (qp="jax": for GPU / vmap) or the osqp Planner task by task (qp="osqp": the fast one on CPU)."""
 
     def __init__(self, structure, params, qp="osqp", planner=None):
-        """planner: an osqp Planner of this structure to share (its compiled NLP), run at MAX_ITERATIONS here."""
+        """planner: an osqp Planner of this structure (with friction) to share (its compiled NLP), run at
+        MAX_ITERATIONS here."""
         if qp not in QPS:
             raise ValueError(f"qp: one of {QPS} (got {qp!r})")
+        structure = scenario.with_friction(structure)       # the fitted μ_r is planned for
         self.structure, self.qp = structure, qp
         self.batched = qp == "jax"
         if planner is not None and (qp != "osqp" or planner.qp != "osqp" or planner.structure != structure):

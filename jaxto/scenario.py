@@ -6,6 +6,7 @@ such as ``initial.velocity.1`` names the same number in the file and in the pytr
 from __future__ import annotations
 
 import copy
+import dataclasses
 import difflib
 import importlib.resources
 import tomllib
@@ -93,11 +94,18 @@ def parse(raw: dict):
     robust_static, robust_params = robust.parse(d)
     params.update(robust_params)
     structure = Structure(phases=phases, dim=dim, method=d["method"], goal_velocity="velocity" in goal,
-                          goal_position="position" in goal, body=rigid, robust=robust_static)
+                          goal_position="position" in goal, body=rigid, robust=robust_static,
+                          friction=float(d["object"]["rolling_friction"]) > 0)
     table = checked["desired"]
     params["force"]["desired"] = [float(table[s] if table else d["force"]["desired"]) for s in checked["stages"]]
     check_params(params, structure)
     return structure, to_arrays(params)
+
+
+def with_friction(structure):
+    """The structure whose planners also take tasks with rolling friction (μ_r > 0): for studies
+    and pipelines that set μ_r on a frictionless scenario (the estimated μ_r of `jaxto experiment`)."""
+    return dataclasses.replace(structure, friction=True)
 
 
 def to_arrays(tree):

@@ -204,12 +204,12 @@ class Transcription:
         return self.pack(z)
 
     def pattern_params(self, params):
-        """params with the rolling friction on: where derivative patterns are detected, since at
-        μ_r = 0 the friction's derivatives (∂a/∂ẏ, ∂/∂ΔT in free motion) vanish and a pattern found
-        there drops them for every task of the structure."""
+        """params where derivative patterns are detected: with the rolling friction on when the
+        structure allows friction, since at μ_r = 0 the friction's derivatives (∂a/∂ẏ, ∂/∂ΔT in
+        free motion) vanish and a pattern found there drops them; μ_r = 0 for a frictionless one."""
         obj = params["object"]
-        mu = obj["rolling_friction"]
-        return {**params, "object": {**obj, "rolling_friction": jnp.full_like(mu, PATTERN_FRICTION)}}
+        mu = PATTERN_FRICTION if self.s.friction else 0.0
+        return {**params, "object": {**obj, "rolling_friction": jnp.full_like(obj["rolling_friction"], mu)}}
 
     def scaled_nlp(self, params, x_ref):
         """The problem as the solvers see it: scaled at the reference task `params` (x_ref its

@@ -239,6 +239,9 @@ def check_params(params, structure) -> None:
                     fail(at, "must not be negative", float(a))
             if shape == "interval" and not flat[0] <= flat[1]:
                 fail(key, "expected [low, high] with low <= high", flat.tolist())
+    if not getattr(structure, "friction", True) and v["object.rolling_friction"] > 0:
+        fail("object.rolling_friction", "this planner was built for frictionless tasks (the scenario's "
+             "μ_r = 0); build it from scenario.with_friction(structure)", float(v["object.rolling_friction"]))
     if not np.any(v["initial.velocity"] != 0):
         fail("initial.velocity", "must be non-zero (it defines the contact normal)", v["initial.velocity"].tolist())
     lo, hi, c0 = v["robot.workspace_lo"], v["robot.workspace_hi"], v["initial.ee_position"]

@@ -79,6 +79,7 @@ def main():
     if a.model == "fixed":
         models.object_acceleration = fixed_direction
     structure, params = scenario.load("halt")
+    structure = scenario.with_friction(structure)
     planner = (JitPlanner if a.planner == "jit" else Planner)(structure, params, {"max_iterations": a.iterations})
     solve = planner.plan if a.planner == "jit" else planner.solve
     if a.planner == "jit":

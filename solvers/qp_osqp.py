@@ -12,6 +12,7 @@ import osqp
 import scipy.sparse as sp
 
 RHO = 0.1              # OSQP's default initial ρ
+ACCURATE = dict(eps_abs=1e-6, eps_rel=1e-6, polishing=True)   # a solve whose x and y are used as they are
 STATUS = {"solved": "solved", "solved inaccurate": "inaccurate",
           "primal infeasible": "infeasible", "primal infeasible inaccurate": "infeasible",
           "dual infeasible": "unbounded", "dual infeasible inaccurate": "unbounded",
@@ -68,8 +69,9 @@ class OSQPBackend:
         """Make the next solve start as a fresh setup would (x = y = 0, the initial ρ), keeping the setup."""
         self._fresh = True
 
-    def solve(self, q, l, u, p_data=None, a_data=None, x0=None, y0=None) -> QPSolution:
-        """Solve with new vectors; new matrix values when given (None keeps the last ones)."""
+    def solve(self, q, l, u, p_data=None, a_data=None, x0=None, y0=None, accurate=False) -> QPSolution:
+        """Solve with new vectors; new matrix values when given (None keeps the last ones).
+        accurate: to ACCURATE's tolerances, polished, whatever the backend's own settings."""
         inf = osqp.constant("OSQP_INFTY")
         l = np.maximum(np.asarray(l, dtype=float), -inf)
         u = np.minimum(np.asarray(u, dtype=float), inf)
@@ -97,7 +99,12 @@ class OSQPBackend:
             return failed
         if x0 is not None:
             self._solver.warm_start(x=np.asarray(x0, float), y=np.asarray(y0, float))
+        tighten = accurate and any(self.settings.get(k) != v for k, v in ACCURATE.items())
+        if tighten:
+            self._solver.update_settings(**ACCURATE)
         r = self._solver.solve(raise_error=False)
+        if tighten:
+            self._solver.update_settings(**{k: self.settings[k] for k in ACCURATE})
         status = STATUS.get(r.info.status, "failed")
         if r.x is None or not np.all(np.isfinite(r.x)):
             return failed

@@ -122,29 +122,36 @@ class SQP:
         return st["status"] is not None
 
     def _subproblem(self, st, d, a_data, l, u, convex=False):
-        """(step, elastic?): the exact-Hessian QP on the last working set if it still holds,
-        else OSQP on the convexified QP (its active set polished), else the elastic QP."""
-        exact = None
+        """(step, elastic?): the exact-Hessian QP on the last working set if it still holds, else
+        the exact QP on the active set that OSQP guesses on the convexified QP (a coarse solve,
+        then an accurate one if that set does not settle), else the accurate convexified QP's
+        own step, else the elastic QP."""
         if st.get("working") is not None and not convex:
             exact = self.polish(d["h"], d["g"], a_data, l, u, st["working"])
-        sol = None
-        if exact is None:
-            p_data = self._convex_hessian(d["h"])
-            sol = self.qp.solve(d["g"], l, u, p_data, a_data, st["qp_x"], st["qp_y"])
+            if exact is not None:
+                return self._exact(st, exact), False
+        p_data = self._convex_hessian(d["h"])
+        sol = self.qp.solve(d["g"], l, u, p_data, a_data, st["qp_x"], st["qp_y"], accurate=convex)
+        for accurate in (convex, True):
             if sol.status in ("infeasible", "failed"):
                 st["working"], st["polished"] = None, False
                 sol = self.elastic.solve(p_data, d, l, u, st["nu"])
                 return (None if sol.status == "failed" else sol), True
             st["qp_x"], st["qp_y"] = sol.x, sol.y
-            if convex:
-                st["polished"], st["working"] = False, None
-                return sol, False
-            exact = self.polish(d["h"], d["g"], a_data, l, u, self.polish.guess(a_data, l, u, sol.x, sol.y))
-        st["polished"] = exact is not None
-        st["working"] = None if exact is None else exact[2]
-        if exact is None:
-            return sol, False
-        return QPSolution(exact[0], exact[1], "solved", True, 0), False
+            if not convex:
+                exact = self.polish(d["h"], d["g"], a_data, l, u, self.polish.guess(a_data, l, u, sol.x, sol.y))
+                if exact is not None:
+                    return self._exact(st, exact), False
+            if accurate:
+                break
+            sol = self.qp.solve(d["g"], l, u, x0=sol.x, y0=sol.y, accurate=True)
+        st["polished"], st["working"] = False, None
+        return sol, False
+
+    @staticmethod
+    def _exact(st, exact):
+        st["polished"], st["working"] = True, exact[2]
+        return QPSolution(exact[0], exact[1], "solved", True, 0)
 
     def _convex_hessian(self, h):
         h = np.array(h, dtype=float)
@@ -264,7 +271,7 @@ class SQP:
             soc = self.polish(d["h"], d["g"], a_data, l - shift, u - shift, st["working"])
             x = None if soc is None else soc[0]
         else:
-            soc = self.qp.solve(d["g"], l - shift, u - shift, x0=sol.x, y0=sol.y)
+            soc = self.qp.solve(d["g"], l - shift, u - shift, x0=sol.x, y0=sol.y, accurate=True)
             x = soc.x if soc.status in ("solved", "inaccurate") else None
         if x is None:
             return None

@@ -12,6 +12,15 @@ def halt():
 
 
 @pytest.fixture(scope="session")
+def halt_friction():
+    """`halt`'s planner built to take rolling friction too: (planner, frictionless params)."""
+    from jaxto import scenario
+    from jaxto.planner import Planner
+    structure, params = scenario.load("halt")
+    return Planner(scenario.with_friction(structure), params), params
+
+
+@pytest.fixture(scope="session")
 def halt_push():
     from jaxto.planner import Planner
     return Planner.from_scenario("halt_push")

@@ -1,6 +1,7 @@
-"""`halt` with rolling friction (μ_r = 0.015, ẏ_0 = 0.6 m/s): the planner built from the frictionless
-task keeps the friction's derivatives, starts from a guess that obeys the friction dynamics, and
-converges to IPOPT's optimum with the momentum balance of contact force and friction."""
+"""`halt` with rolling friction (μ_r = 0.015, ẏ_0 = 0.6 m/s): a planner built for friction from the
+frictionless task keeps the friction's derivatives, starts from a guess that obeys the friction
+dynamics, and converges to IPOPT's optimum with the momentum balance of contact force and friction;
+the frictionless planner (narrower patterns) refuses such a task and agrees with it at μ_r = 0."""
 import sys
 from pathlib import Path
 
@@ -20,11 +21,11 @@ def friction_task(params):
     return scenario.set_path(p, "initial.velocity", np.array([0.0, SPEED, 0.0]))
 
 
-def test_the_planner_of_a_frictionless_task_keeps_the_friction_derivatives(halt):
+def test_the_friction_planner_keeps_the_friction_derivatives(halt_friction):
     """Sparse Jacobian- and Hessian-vector products at the planner's patterns equal JAX's own (jvp)
-    for a friction task (patterns found at μ_r = 0 lacked ∂a/∂ẏ and the free-motion ∂/∂ΔT: 576
+    for a friction task (patterns found at μ_r = 0 lack ∂a/∂ẏ and the free-motion ∂/∂ΔT: 576
     Jacobian and 93 Hessian entries)."""
-    planner, params, _ = halt
+    planner, params = halt_friction
     nlp, p = planner.nlp, friction_task(params)
     rng = np.random.default_rng(0)
     z = np.asarray(planner.tr.initial_guess(p)) / np.asarray(nlp.s) * rng.uniform(0.5, 1.5, nlp.n)
@@ -53,10 +54,10 @@ def test_the_planner_of_a_frictionless_task_keeps_the_friction_derivatives(halt)
         np.testing.assert_allclose(sparse_mv(nlp.h, d["h"], v, symmetric=True), h_v, rtol=1e-9, atol=1e-9)
 
 
-def test_the_guess_obeys_the_friction_dynamics(halt):
+def test_the_guess_obeys_the_friction_dynamics(halt_friction):
     """The object's guessed trajectory solves the trapezoidal dynamics with friction (also in free
     motion, where friction alone acts), rides on the end-effector in contact, and reaches contact moving."""
-    planner, params, _ = halt
+    planner, params = halt_friction
     tr, p = planner.tr, friction_task(params)
     x = tr.initial_guess(p)
     rows = dict.fromkeys(("object dynamics", "contact kinematics"), 0.0)
@@ -69,9 +70,9 @@ def test_the_guess_obeys_the_friction_dynamics(halt):
     assert yd[kc] >= guess.ARRIVAL * SPEED and yd[kc] < SPEED - 0.1 * MU * models.GRAVITY  # slowed, still arriving
 
 
-def test_friction_halt_converges_to_ipopts_optimum_with_the_momentum_balance(halt):
+def test_friction_halt_converges_to_ipopts_optimum_with_the_momentum_balance(halt_friction):
     casadi_peer = pytest.importorskip("casadi_peer")
-    planner, params, _ = halt
+    planner, params = halt_friction
     p = friction_task(params)
     plan = planner.solve(p)
     assert plan.status == "converged" and plan.iterations <= 30
@@ -91,3 +92,16 @@ def test_friction_halt_converges_to_ipopts_optimum_with_the_momentum_balance(hal
     assert ref["success"]
     assert abs(plan.objective - ref["objective"]) <= 1e-6 * max(1.0, abs(ref["objective"]))
     assert abs(plan.alpha[-1] - ref["alpha"]["-1"]) <= 1e-4
+
+
+def test_the_frictionless_planner_is_narrower_refuses_friction_and_agrees_at_zero(halt, halt_friction):
+    planner, params, plan = halt
+    wide, _ = halt_friction
+    assert not planner.structure.friction and wide.structure.friction
+    assert len(planner.nlp.je.rows) < len(wide.nlp.je.rows) and len(planner.nlp.h.rows) < len(wide.nlp.h.rows)
+    with pytest.raises(scenario.ScenarioError, match="object.rolling_friction"):
+        planner.solve(friction_task(params))
+    other = wide.solve(params)
+    assert plan.status == other.status == "converged"
+    assert abs(plan.objective - other.objective) <= 1e-9 * abs(other.objective)
+    np.testing.assert_allclose(plan.x, other.x, rtol=1e-6, atol=1e-8)

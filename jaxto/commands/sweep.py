@@ -38,6 +38,8 @@ def run(args) -> int:
     values = parse_values(args.values)
     sharding.count(args.devices)                                  # a bad --devices before building the planner
     structure, params = scenario.load(args.scenario)
+    if args.param == "object.rolling_friction":                  # a sweep into friction needs its derivatives
+        structure = scenario.with_friction(structure)
     planner = JitPlanner(structure, params)
     sweep = Sweep(planner, params, args.param, args.devices, args.lanes)
     sweep.check(values)
