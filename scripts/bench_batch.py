@@ -4,8 +4,9 @@
 
 The batch is `jaxto.sweep.Sweep`: vmapped L tasks at a time (--lanes; default 1 on CPU, 256 on GPU).
 Times: the cold compile of the batch (AOT) and of one jitted solve; the warm batch; K warm
-jitted solves one by one (the jax back-end), K warm solves by the osqp back-end (Python loop),
-and, with --ipopt, K CasADi + IPOPT solves (expand=True; graph building not counted).  The
+jitted solves one by one (the jax back-end), K warm solves by the osqp back-end (Python loop,
+its JAX derivatives on the CPU device also on a GPU machine: on the H100 machine 46 ms a task
+against 82 ms with them on the GPU), and, with --ipopt, K CasADi + IPOPT solves (expand=True; graph building not counted).  The
 one-by-one figures are extrapolated to n tasks.  Checks that every batch member converged and
 matches the one-by-one osqp solve of the same task (relative objective difference).
 """
@@ -79,11 +80,13 @@ def main(argv=None):
         jax.block_until_ready(single(q))
     out["jax_one_by_one_s"] = (time.perf_counter() - t0) * a.n / k
 
-    planner = Planner(structure, params)
-    planner.solve(tasks[0])
-    t0 = time.perf_counter()
-    ref = [planner.solve(q) for q in tasks]
-    out["osqp_one_by_one_s"] = (time.perf_counter() - t0) * a.n / k
+    with jax.default_device(jax.devices("cpu")[0]):     # the osqp back-end's derivatives on the CPU, as
+        cpu = lambda q: jax.device_put(q, jax.devices("cpu")[0])   # noqa: E731  (a user of it would run them)
+        planner = Planner(structure, cpu(params))
+        planner.solve(cpu(tasks[0]))
+        t0 = time.perf_counter()
+        ref = [planner.solve(cpu(q)) for q in tasks]
+        out["osqp_one_by_one_s"] = (time.perf_counter() - t0) * a.n / k
     obj = np.asarray(sol.objective)
     rel = [abs(obj[i] - r.objective) / abs(r.objective) for i, r in zip(pick, ref) if r.status == "converged"]
     out["max_rel_objective_vs_osqp"] = float(max(rel)) if rel else None
