@@ -22,26 +22,36 @@ from .qp_osqp import OSQPBackend, QPSolution
 
 DEFAULTS = dict(max_iterations=200, feasibility_tol=1e-8, stationarity_tol=1e-6,
                 complementarity_tol=1e-6, armijo=1e-4, max_backtracks=12, nu_max=1e8,
-                stall_iterations=6, qp_eps=1e-6, verbose=False, damped_retry=True, convex_retry=True, row_labels=None)
+                stall_iterations=6, qp_eps=1e-3, qp_polish=False, verbose=False, damped_retry=True, convex_retry=True, row_labels=None)
 
 
 class SQP:
-    def __init__(self, nlp, lower, upper, params, options=None):
+    def __init__(self, nlp, lower, upper, params, options=None, reuse=None):
+        """reuse: an earlier SQP on the same nlp whose QP solvers and factorisation patterns this one
+        takes over (set up once per structure); its run's state does not carry over."""
         self.o = {**DEFAULTS, **(options or {})}
         self.nlp, self.params = nlp, params
-        s = np.asarray(nlp.s)
+        self._s = s = np.asarray(nlp.s)
         self.lo, self.hi = np.asarray(lower) / s, np.asarray(upper) / s
         self.bounded = np.flatnonzero(np.isfinite(self.lo) | np.isfinite(self.hi))
         n, me, mi, nb = nlp.n, nlp.m_eq, nlp.m_in, len(self.bounded)
         self.sizes = (n, me, mi, nb)
-        a_rows = np.concatenate([nlp.je.rows, me + nlp.ji.rows, me + mi + np.arange(nb)])
-        a_cols = np.concatenate([nlp.je.cols, nlp.ji.cols, self.bounded])
         eps = self.o["qp_eps"]
-        self.qp = OSQPBackend(nlp.h.rows, nlp.h.cols, a_rows, a_cols, n, me + mi + nb, eps_abs=eps, eps_rel=eps)
-        self.elastic = ElasticQP(nlp.h.rows, nlp.h.cols, nlp.je, nlp.ji, self.bounded, n)
+        self._key = (id(nlp), eps, self.o["qp_polish"], self.bounded.tobytes())
+        if reuse is not None and reuse._key == self._key:
+            self.qp, self.elastic, self.polish = reuse.qp, reuse.elastic, reuse.polish
+            self.convex = reuse.convex
+            for part in (self.qp, self.elastic, self.polish, self.convex):
+                part.reset()
+        else:
+            a_rows = np.concatenate([nlp.je.rows, me + nlp.ji.rows, me + mi + np.arange(nb)])
+            a_cols = np.concatenate([nlp.je.cols, nlp.ji.cols, self.bounded])
+            self.qp = OSQPBackend(nlp.h.rows, nlp.h.cols, a_rows, a_cols, n, me + mi + nb, eps_abs=eps, eps_rel=eps,
+                                  polishing=self.o["qp_polish"])
+            self.elastic = ElasticQP(nlp.h.rows, nlp.h.cols, nlp.je, nlp.ji, self.bounded, n)
+            self.convex = Ladder()
+            self.polish = ActiveSetPolish(nlp.h.rows, nlp.h.cols, self.qp.A, n, me + mi + nb, me)
         self._diag = np.flatnonzero(nlp.h.rows == nlp.h.cols)
-        self.convex = Ladder()
-        self.polish = ActiveSetPolish(nlp.h.rows, nlp.h.cols, self.qp.A, n, me + mi + nb, me)
         self._derivs = nlp.derivatives_jit
         self._values = nlp.values_jit
         eq_scale, in_scale = np.asarray(nlp.eq_scale), np.asarray(nlp.in_scale)
@@ -53,7 +63,7 @@ class SQP:
         es, is_ = self._unscale
         v = max(np.max(np.abs(ce) / es, initial=0.0), np.max(np.maximum(ci, 0) / is_, initial=0.0))
         if z is not None:
-            s = np.asarray(self.nlp.s)
+            s = self._s
             v = max(v, np.max(np.maximum(self.lo - z, 0) * s, initial=0.0),
                     np.max(np.maximum(z - self.hi, 0) * s, initial=0.0))
         return float(v)
@@ -66,8 +76,8 @@ class SQP:
         """Scaled stationarity and complementarity at z with multipliers (le, li, lb)."""
         n, me, mi, nb = self.sizes
         r = d["g"].copy()
-        np.add.at(r, self.nlp.je.cols, d["je"] * le[self.nlp.je.rows])
-        np.add.at(r, self.nlp.ji.cols, d["ji"] * li[self.nlp.ji.rows])
+        r += np.bincount(self.nlp.je.cols, d["je"] * le[self.nlp.je.rows], minlength=n)
+        r += np.bincount(self.nlp.ji.cols, d["ji"] * li[self.nlp.ji.rows], minlength=n)
         r[self.bounded] += lb
         s_d = max(100.0, (np.sum(np.abs(le)) + np.sum(np.abs(li)) + np.sum(np.abs(lb)))
                   / max(1, me + mi + nb)) / 100.0
@@ -82,7 +92,7 @@ class SQP:
     # --- the method ------------------------------------------------------------------------
     def init(self, x0):
         n, me, mi, nb = self.sizes
-        z = np.clip(np.asarray(x0, float) / np.asarray(self.nlp.s), self.lo, self.hi)
+        z = np.clip(np.asarray(x0, float) / self._s, self.lo, self.hi)
         return dict(z=z, le=np.zeros(me), li=np.zeros(mi), lb=np.zeros(nb), nu=1.0, it=0,
                     status=None, stall=0, polished=False, best=np.inf, d=None, qp_y=None, qp_x=None)
 
@@ -112,29 +122,36 @@ class SQP:
         return st["status"] is not None
 
     def _subproblem(self, st, d, a_data, l, u, convex=False):
-        """(step, elastic?): the exact-Hessian QP on the last working set if it still holds,
-        else OSQP on the convexified QP (its active set polished), else the elastic QP."""
-        exact = None
+        """(step, elastic?): the exact-Hessian QP on the last working set if it still holds, else
+        the exact QP on the active set that OSQP guesses on the convexified QP (a coarse solve,
+        then an accurate one if that set does not settle), else the accurate convexified QP's
+        own step, else the elastic QP."""
         if st.get("working") is not None and not convex:
             exact = self.polish(d["h"], d["g"], a_data, l, u, st["working"])
-        sol = None
-        if exact is None:
-            p_data = self._convex_hessian(d["h"])
-            sol = self.qp.solve(d["g"], l, u, p_data, a_data, st["qp_x"], st["qp_y"])
+            if exact is not None:
+                return self._exact(st, exact), False
+        p_data = self._convex_hessian(d["h"])
+        sol = self.qp.solve(d["g"], l, u, p_data, a_data, st["qp_x"], st["qp_y"], accurate=convex)
+        for accurate in (convex, True):
             if sol.status in ("infeasible", "failed"):
                 st["working"], st["polished"] = None, False
                 sol = self.elastic.solve(p_data, d, l, u, st["nu"])
                 return (None if sol.status == "failed" else sol), True
             st["qp_x"], st["qp_y"] = sol.x, sol.y
-            if convex:
-                st["polished"], st["working"] = False, None
-                return sol, False
-            exact = self.polish(d["h"], d["g"], a_data, l, u, self.polish.guess(a_data, l, u, sol.x, sol.y))
-        st["polished"] = exact is not None
-        st["working"] = None if exact is None else exact[2]
-        if exact is None:
-            return sol, False
-        return QPSolution(exact[0], exact[1], "solved", True, 0), False
+            if not convex:
+                exact = self.polish(d["h"], d["g"], a_data, l, u, self.polish.guess(a_data, l, u, sol.x, sol.y))
+                if exact is not None:
+                    return self._exact(st, exact), False
+            if accurate:
+                break
+            sol = self.qp.solve(d["g"], l, u, x0=sol.x, y0=sol.y, accurate=True)
+        st["polished"], st["working"] = False, None
+        return sol, False
+
+    @staticmethod
+    def _exact(st, exact):
+        st["polished"], st["working"] = True, exact[2]
+        return QPSolution(exact[0], exact[1], "solved", True, 0)
 
     def _convex_hessian(self, h):
         h = np.array(h, dtype=float)
@@ -207,7 +224,7 @@ class SQP:
             st["le"] = old["le"] + t * (y[:me] - old["le"])
             st["li"] = np.maximum(old["li"] + t * (y[me:me + mi] - old["li"]), 0.0)
             st["lb"] = old["lb"] + t * (y[me + mi:] - old["lb"])
-            if np.isfinite(self._merit(z, st["nu"])[0]) and self._evaluate(st):
+            if self._evaluate(st):          # every value and derivative at z finite
                 st["it"] += 1
                 st["t"] = t
                 return True
@@ -254,7 +271,7 @@ class SQP:
             soc = self.polish(d["h"], d["g"], a_data, l - shift, u - shift, st["working"])
             x = None if soc is None else soc[0]
         else:
-            soc = self.qp.solve(d["g"], l - shift, u - shift, x0=sol.x, y0=sol.y)
+            soc = self.qp.solve(d["g"], l - shift, u - shift, x0=sol.x, y0=sol.y, accurate=True)
             x = soc.x if soc.status in ("solved", "inaccurate") else None
         if x is None:
             return None
@@ -264,10 +281,8 @@ class SQP:
 
     def _linear_part(self, d, dz):
         me, mi = self.sizes[1], self.sizes[2]
-        out = np.zeros(me + mi)
-        np.add.at(out, self.nlp.je.rows, d["je"] * dz[self.nlp.je.cols])
-        np.add.at(out, me + self.nlp.ji.rows, d["ji"] * dz[self.nlp.ji.cols])
-        return out
+        return np.concatenate([np.bincount(self.nlp.je.rows, d["je"] * dz[self.nlp.je.cols], minlength=me),
+                               np.bincount(self.nlp.ji.rows, d["ji"] * dz[self.nlp.ji.cols], minlength=mi)])
 
     def _watch_infeasibility(self, st, elastic, viol_before):
         """Elastic steps that stop reducing the violation at the largest ν mean an infeasible problem."""
