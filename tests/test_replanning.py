@@ -13,8 +13,8 @@ MU, SPEED = 0.005, 0.63
 
 
 @pytest.fixture(scope="module")
-def setup(halt):
-    planner, params, _ = halt
+def setup(halt_friction):
+    planner, params = halt_friction
     params = scenario.set_path(params, "initial.velocity", [0.0, SPEED, 0.0])
     ini = params["initial"]
     state = (np.asarray(ini["position"]), np.asarray(ini["velocity"]), np.asarray(ini["ee_position"]), np.zeros(3), MU)
