@@ -34,6 +34,7 @@ class Planner:
             raise ValueError(f"options['qp']: unknown QP back-end {self.qp!r} (available: 'osqp', 'jax')")
         p = reference_params
         self.jit = None
+        self._sqp = None                      # the last solve's SQP, whose QP set-ups the next one reuses
         self._start = jax.jit(lambda q: (*self.tr.bounds(q), self.tr.initial_guess(q)))
         if self.qp == "jax":
             from .jit_planner import JitPlanner
@@ -59,7 +60,7 @@ class Planner:
         t0 = time.perf_counter()
         lo, hi, guess = self._start(params)
         x0 = guess if x0 is None else x0
-        self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=getattr(self, "_sqp", None))
+        self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=self._sqp)
         res = solvers.run(self._sqp, x0)
         plan = self.to_plan(res, params)
         plan.solve_seconds = time.perf_counter() - t0

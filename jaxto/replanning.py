@@ -97,15 +97,13 @@ class Planning:
         else:
             self.jp = JitPlanner(structure, params, {"max_iterations": MAX_ITERATIONS})
             tr = self.jp.tr
+
+            def one(p, x0, fresh):
+                return self.jp.solve(p, jnp.where(fresh, tr.initial_guess(p), x0))
+
+            self._solve = jax.jit(jax.vmap(one))
         before = structure.segment_phase[: int(np.argmax(structure.knot_mode == CONTACT))]
         self._contact_time = jax.jit(lambda q: jnp.sum(tr.unpack(tr.initial_guess(q))["dt"][before]))
-        if qp == "osqp":
-            return
-
-        def one(p, x0, fresh):
-            return self.jp.solve(p, jnp.where(fresh, tr.initial_guess(p), x0))
-
-        self._solve = jax.jit(jax.vmap(one))
 
     def guess_contact_time(self, params):
         """When the default guess of a task makes contact (s): the first plan's expected time to contact."""
@@ -257,24 +255,33 @@ class Pipeline:
             if not state:
                 return
 
-            def solve(shares):
-                """{member: (task, Plan)} of the members in `shares` (member -> share of the acceleration limit),
-                from the default guess (batched: with every planned member, the others from their plan in
-                force), and the seconds of the call."""
-                new = {b: closed_loop_task(self.params, *state[b], acceleration=a) if b in closed
-                       else task(self.params, *state[b]) for b, a in shares.items()}
+            def build(b, share):
+                """Member b's task, within `share` of the acceleration limit if it re-plans."""
+                if b in closed:
+                    return closed_loop_task(self.params, *state[b], acceleration=share)
+                return task(self.params, *state[b])
+
+            def solve(new):
+                """{member: (task, Plan)} of the tasks `new` (member -> task), from the default guess
+                (batched: with every planned member, the others from their plan in force), and the
+                seconds of the call."""
                 order = [b for b in aware if b in new or b in tasks] if self.planning.batched else list(new)
                 got, seconds = self.planning.solve([new.get(b, tasks.get(b)) for b in order],
                                                    [None if b in new else plans[b][-1][1].x for b in order],
                                                    [b in new for b in order])
                 return {b: (new[b], p) for b, p in zip(order, got) if b in new}, seconds
 
-            shares = {b: RESERVE if b in closed and matchable(closed_loop_task(self.params, *state[b])) else 1.0
-                      for b in state}
-            got, solve_s = solve(shares)
-            retry = [b for b, (_, p) in got.items() if p.status != "converged" and shares[b] < 1.0]
+            new, reserved = {}, set()
+            for b in state:
+                new[b] = build(b, RESERVE)
+                if b in closed and matchable(new[b]):
+                    reserved.add(b)
+                elif b in closed:
+                    new[b] = build(b, 1.0)
+            got, solve_s = solve(new)
+            retry = [b for b, (_, p) in got.items() if p.status != "converged" and b in reserved]
             if retry:                        # at the full limit: the reserve is for this
-                more, seconds = solve({b: 1.0 for b in retry})
+                more, seconds = solve({b: build(b, 1.0) for b in retry})
                 solve_s += seconds
                 got.update({b: more[b] for b in retry if more[b][1].status == "converged"})
             latency.append((fit_s, solve_s, len(state)))

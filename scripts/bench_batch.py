@@ -80,12 +80,12 @@ def main(argv=None):
         jax.block_until_ready(single(q))
     out["jax_one_by_one_s"] = (time.perf_counter() - t0) * a.n / k
 
-    with jax.default_device(jax.devices("cpu")[0]):     # the osqp back-end's derivatives on the CPU, as
-        cpu = lambda q: jax.device_put(q, jax.devices("cpu")[0])   # noqa: E731  (a user of it would run them)
-        planner = Planner(structure, cpu(params))
-        planner.solve(cpu(tasks[0]))
+    cpu = jax.devices("cpu")[0]        # the osqp back-end's derivatives on the CPU, where its users run them
+    with jax.default_device(cpu):
+        planner = Planner(structure, jax.device_put(params, cpu))
+        planner.solve(jax.device_put(tasks[0], cpu))
         t0 = time.perf_counter()
-        ref = [planner.solve(cpu(q)) for q in tasks]
+        ref = [planner.solve(jax.device_put(q, cpu)) for q in tasks]
         out["osqp_one_by_one_s"] = (time.perf_counter() - t0) * a.n / k
     obj = np.asarray(sol.objective)
     rel = [abs(obj[i] - r.objective) / abs(r.objective) for i, r in zip(pick, ref) if r.status == "converged"]

@@ -37,14 +37,14 @@ class ActiveSetPolish:
     def reset(self):
         self.ladder.reset()
 
-    def guess(self, a_data, l, u, x, y, tol=1e-6):
+    def guess(self, a_data, l, u, x, y):
         """Working set (upper, lower masks) guessed from an approximate primal-dual QP solution:
-        the rows met to `tol` (relative) whose multiplier has the right sign."""
+        the rows met to 1e-6 (relative) whose multiplier has the right sign."""
         ax = self.a.matrix(a_data) @ x
         fin_u, fin_l = np.isfinite(u), np.isfinite(l)
         scale = 1.0 + np.abs(np.where(fin_u, u, 0)) + np.abs(np.where(fin_l, l, 0))
-        upper = fin_u & (u - ax <= tol * scale) & (y > -1e-6)
-        lower = fin_l & (ax - l <= tol * scale) & (y < 1e-6) & ~upper
+        upper = fin_u & (u - ax <= 1e-6 * scale) & (y > -1e-6)
+        lower = fin_l & (ax - l <= 1e-6 * scale) & (y < 1e-6) & ~upper
         return upper, lower
 
     def __call__(self, h_data, g, a_data, l, u, working, floor=0.0):
@@ -129,10 +129,9 @@ class ActiveSetPolish:
             return sp.csc_matrix((data, self._indices, self._indptr), shape=(size, size))
 
         try:
-            delta, fac = self.ladder.search(build, n, floor, shrink)
+            _, fac, upper = self.ladder.search(build, n, floor, shrink)
         except FloatingPointError:
             return None
-        upper = build(delta)
         # the unregularised KKT operator (rows outside w keep their −1): U + Uᵀ − diag(U) + εI_w
         diag = -upper.diagonal() + np.concatenate([np.zeros(n), np.where(inw, EPS_REG, 0.0)])
 

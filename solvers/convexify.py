@@ -48,15 +48,16 @@ class Ladder:
         self.last = 0.0
 
     def search(self, build, wanted, floor=0.0, shrink=True):
-        """build(δ) → upper CSC (one pattern for every δ and call); returns (δ, qdldl solver) with
-        `wanted` positive pivots and δ ≥ floor.  shrink=False starts at the last δ itself (for a
+        """build(δ) → upper CSC (one pattern for every δ and call); returns (δ, qdldl solver, that
+        matrix) with `wanted` positive pivots and δ ≥ floor.  shrink=False starts at the last δ itself (for a
         matrix that differs little from the last one, where δ_last/3 mostly fails)."""
         delta = max(floor, 0.0 if self.last == 0.0 else self.last / (3.0 if shrink else 1.0))
         while delta <= DELTA_MAX:
-            pos, fac = self.factor.positive_pivots(build(max(delta, DELTA_MIN)))
+            matrix = build(max(delta, DELTA_MIN))
+            pos, fac = self.factor.positive_pivots(matrix)
             if pos == wanted:
                 if floor == 0.0:
                     self.last = delta
-                return max(delta, DELTA_MIN), fac
+                return max(delta, DELTA_MIN), fac, matrix
             delta = DELTA_FIRST if delta == 0.0 else delta * (8.0 if self.last > 0 else 100.0)
         raise FloatingPointError("no shift gives the wanted inertia (non-finite values?)")

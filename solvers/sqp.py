@@ -37,8 +37,8 @@ class SQP:
         n, me, mi, nb = nlp.n, nlp.m_eq, nlp.m_in, len(self.bounded)
         self.sizes = (n, me, mi, nb)
         eps = self.o["qp_eps"]
-        self._key = (id(nlp), eps, self.o["qp_polish"], self.bounded.tobytes())
-        if reuse is not None and reuse._key == self._key:
+        if (reuse is not None and reuse.nlp is nlp and reuse.o["qp_eps"] == eps
+                and reuse.o["qp_polish"] == self.o["qp_polish"] and np.array_equal(reuse.bounded, self.bounded)):
             self.qp, self.elastic, self.polish = reuse.qp, reuse.elastic, reuse.polish
             self.convex = reuse.convex
             for part in (self.qp, self.elastic, self.polish, self.convex):
@@ -161,7 +161,7 @@ class SQP:
             p[self._diag] += delta
             return self.qp.P.matrix(p)
 
-        delta, _ = self.convex.search(build, self.sizes[0])
+        delta, _, _ = self.convex.search(build, self.sizes[0])
         h[self._diag] += delta
         return h
 
