@@ -40,17 +40,20 @@ class ActiveSetPolish:
     def guess(self, a_data, l, u, x, y):
         """Working set (upper, lower masks) guessed from an approximate primal-dual QP solution:
         the rows met to 1e-6 (relative) whose multiplier has the right sign."""
-        ax = self.a.matrix(a_data) @ x
+        ax = self.a.view(a_data) @ x
         fin_u, fin_l = np.isfinite(u), np.isfinite(l)
         scale = 1.0 + np.abs(np.where(fin_u, u, 0)) + np.abs(np.where(fin_l, l, 0))
         upper = fin_u & (u - ax <= 1e-6 * scale) & (y > -1e-6)
         lower = fin_l & (ax - l <= 1e-6 * scale) & (y < 1e-6) & ~upper
         return upper, lower
 
-    def __call__(self, h_data, g, a_data, l, u, working, floor=0.0):
-        """(d, y, working set) of the QP on the exact Hessian, or None when it does not settle."""
+    def __call__(self, h_data, g, a_data, l, u, working, floor=0.0, shift=None):
+        """(d, y, working set) of the QP on the Hessian h_data, or None when it does not settle.
+
+        shift=None: inertia control (the exact Hessian; δ ≥ floor from the ladder); a number: h_data
+        is convex already and gets that δ, without a search (the convexified QP solved exactly)."""
         n, m = self.n, self.m
-        A = self.a.matrix(a_data).tocsr()
+        A = self.a.view(a_data)
         fin_u, fin_l = np.isfinite(u), np.isfinite(l)
         scale = 1.0 + np.abs(np.where(fin_u, u, 0)) + np.abs(np.where(fin_l, l, 0))
         eq = np.zeros(m, bool)
@@ -62,12 +65,13 @@ class ActiveSetPolish:
         h_data = np.asarray(h_data, float)
         a_data = np.asarray(a_data, float)
         block, worst = True, np.inf
+        known = shift                         # a δ known to give this round's KKT matrix the right inertia
         for rounds in range(self.rounds):
             w = np.flatnonzero(eq | upper | lower)
-            sol = self._solve(h_data, a_data, w, g, np.where(eq | upper, u, l)[w], floor, shrink=rounds == 0)
+            sol = self._solve(h_data, a_data, w, g, np.where(eq | upper, u, l)[w], floor, rounds == 0, known)
             if sol is None:
                 return None
-            d, yw = sol
+            d, yw, delta = sol
             y = np.zeros(m)
             y[w] = yw
             r = A @ d
@@ -87,6 +91,7 @@ class ActiveSetPolish:
                     upper[k_over] = True
                 else:
                     lower[k_under] = True
+                known = delta
                 continue
             drop = wrong > 1e-9 * max(1.0, np.max(np.abs(y)))
             if not drop.any():
@@ -99,6 +104,7 @@ class ActiveSetPolish:
                 drop = np.arange(m) == int(np.argmax(wrong))
             upper &= ~drop
             lower &= ~drop
+            known = shift
         return None
 
     def _kkt_pattern(self):
@@ -113,9 +119,13 @@ class ActiveSetPolish:
         uniq, self._slot = np.unique(key, return_inverse=True)
         self._indices = (uniq % (n + m)).astype(np.int32)
         self._indptr = np.searchsorted(uniq // (n + m), np.arange(n + m + 1)).astype(np.int32)
+        zero = np.zeros(len(self._indices))
+        self._upper = sp.csc_matrix((zero, self._indices, self._indptr), shape=(n + m, n + m))
+        self._lower = sp.csr_matrix((zero, self._indices, self._indptr), shape=(n + m, n + m))   # its transpose
 
-    def _solve(self, h_data, a_data, w, g, b, floor=0.0, shrink=True):
-        """(d, y_W) of the KKT system on the working set w (its rows of b), on the fixed pattern."""
+    def _solve(self, h_data, a_data, w, g, b, floor=0.0, shrink=True, shift=None):
+        """(d, y_W) of the KKT system on the working set w (its rows of b), on the fixed pattern; δ from
+        the ladder (≥ floor), or `shift` itself where the inertia is known to be right; and that δ."""
         n, m = self.n, self.m
         inw = np.zeros(m, bool)
         inw[w] = True
@@ -125,18 +135,28 @@ class ActiveSetPolish:
 
         def build(delta):
             vals = np.concatenate([fixed, np.full(n, delta), row_diag])
-            data = np.bincount(self._slot, weights=vals, minlength=len(self._indices))
-            return sp.csc_matrix((data, self._indices, self._indptr), shape=(size, size))
+            self._upper.data = np.bincount(self._slot, weights=vals, minlength=len(self._indices))
+            return self._upper
 
-        try:
-            _, fac, upper = self.ladder.search(build, n, floor, shrink)
-        except FloatingPointError:
-            return None
+        if shift is not None:
+            # the inertia is known: a positive definite H (shift given), or one row more in the working
+            # set than in a KKT matrix of the right inertia (the null space shrinks; a dependent row
+            # gets its −ε), so a factorisation is enough
+            upper = build(shift)
+            fac = self.ladder.factor.factorise(upper)
+            if fac is None:
+                return None
+        else:
+            try:
+                shift, fac, upper = self.ladder.search(build, n, floor, shrink)
+            except FloatingPointError:
+                return None
         # the unregularised KKT operator (rows outside w keep their −1): U + Uᵀ − diag(U) + εI_w
+        self._lower.data = upper.data
         diag = -upper.diagonal() + np.concatenate([np.zeros(n), np.where(inw, EPS_REG, 0.0)])
 
         def kkt(v):
-            return upper @ v + upper.T @ v + diag * v
+            return upper @ v + self._lower @ v + diag * v
 
         rhs = np.zeros(size)
         rhs[:n] = -g
@@ -150,4 +170,4 @@ class ActiveSetPolish:
             sol = sol + fac.solve(res)
         if not np.all(np.isfinite(sol)):
             return None
-        return sol[:n], sol[n:][w]
+        return sol[:n], sol[n:][w], shift

@@ -20,20 +20,26 @@ class Factor:
     def __init__(self):
         self._solver = None
 
-    def positive_pivots(self, upper_csc):
-        """(number of positive pivots, the qdldl solver) of this matrix; (−1, None) on breakdown."""
+    def factorise(self, upper_csc):
+        """The qdldl solver of this matrix (its numeric factorisation only); None on breakdown."""
         try:
             if self._solver is None:
                 self._solver = qdldl.Solver(upper_csc, upper=True)
             else:
                 self._solver.update(upper_csc, upper=True)
-            dvec = self._solver.factors()[1]
         except Exception:
             self._solver = None              # start afresh: a failed update leaves no usable factor
+        return self._solver
+
+    def positive_pivots(self, upper_csc):
+        """(number of positive pivots, the qdldl solver) of this matrix; (−1, None) on breakdown."""
+        solver = self.factorise(upper_csc)
+        if solver is None:
             return -1, None
+        dvec = solver.factors()[1]
         if not np.all(np.isfinite(dvec)) or np.any(dvec == 0):
             return -1, None
-        return int(np.sum(dvec > 0)), self._solver
+        return int(np.sum(dvec > 0)), solver
 
 
 class Ladder:

@@ -42,6 +42,7 @@ class CSCLayout:
         np.add.at(indptr, cols + 1, 1)
         self.indptr = np.cumsum(indptr)
         self.indices = rows[self.perm]
+        self._view = None
 
     @property
     def nnz(self) -> int:
@@ -50,6 +51,15 @@ class CSCLayout:
     def matrix(self, data):
         return sp.csc_matrix((np.asarray(data, dtype=float)[self.perm], self.indices, self.indptr),
                              shape=self.shape)
+
+    def view(self, data):
+        """This pattern's matrix with these values as one scipy object, reused by every call (so its
+        values are the last call's): for the hot loops, where constructing one costs more than using it."""
+        if self._view is None:
+            self._view = self.matrix(data)
+        else:
+            self._view.data = self.data(data)
+        return self._view
 
     def data(self, data):
         return np.asarray(data, dtype=float)[self.perm]

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from .active_set import ActiveSetPolish
-from .convexify import Ladder
+from .convexify import DELTA_MIN, Ladder
 from .elastic import ElasticQP
 from .qp_osqp import OSQPBackend, QPSolution
 
@@ -96,11 +96,16 @@ class SQP:
         return dict(z=z, le=np.zeros(me), li=np.zeros(mi), lb=np.zeros(nb), nu=1.0, it=0,
                     status=None, stall=0, polished=False, best=np.inf, d=None, qp_y=None, qp_x=None)
 
-    def _evaluate(self, st):
-        """Derivatives and measures at st["z"]; False (st untouched) where any value is not finite."""
-        d = self._derivs(st["z"], st["le"], st["li"], self.params)
-        d = {k: np.asarray(v) for k, v in d.items()}
-        if not all(np.all(np.isfinite(v)) for v in d.values()):
+    def _derivatives(self, z, le, li):
+        """The derivatives at z with multipliers (le, li) as NumPy arrays; None where any is not finite."""
+        d = {k: np.asarray(v) for k, v in self._derivs(z, le, li, self.params).items()}
+        return d if all(np.all(np.isfinite(v)) for v in d.values()) else None
+
+    def _evaluate(self, st, d=None):
+        """Derivatives (d, when they are known already) and measures at st["z"]; False (st untouched)
+        where any value is not finite."""
+        d = self._derivatives(st["z"], st["le"], st["li"]) if d is None else d
+        if d is None:
             return False
         st["d"] = d
         st["viol"] = self.violation(d["ce"], d["ci"], st["z"])
@@ -122,30 +127,34 @@ class SQP:
         return st["status"] is not None
 
     def _subproblem(self, st, d, a_data, l, u, convex=False):
-        """(step, elastic?): the exact-Hessian QP on the last working set if it still holds, else
-        the exact QP on the active set that OSQP guesses on the convexified QP (a coarse solve,
-        then an accurate one if that set does not settle), else the accurate convexified QP's
-        own step, else the elastic QP."""
+        """(step, elastic?): the exact-Hessian QP on the last working set if it still holds; else
+        the convexified QP solved exactly on its active set, found from a coarse OSQP solve, and
+        then the exact-Hessian QP on that active set if it settles there, else the convexified
+        step (convex=True: the convexified step); the accurate OSQP solve where the active-set
+        solve does not settle; the elastic QP where the QP is infeasible."""
         if st.get("working") is not None and not convex:
             exact = self.polish(d["h"], d["g"], a_data, l, u, st["working"])
             if exact is not None:
                 return self._exact(st, exact), False
         p_data = self._convex_hessian(d["h"])
-        sol = self.qp.solve(d["g"], l, u, p_data, a_data, st["qp_x"], st["qp_y"], accurate=convex)
-        for accurate in (convex, True):
+        st["polished"], st["working"] = False, None
+        sol = self.qp.solve(d["g"], l, u, p_data, a_data, st["qp_x"], st["qp_y"])
+        for accurate in (False, True):
             if sol.status in ("infeasible", "failed"):
-                st["working"], st["polished"] = None, False
                 sol = self.elastic.solve(p_data, d, l, u, st["nu"])
                 return (None if sol.status == "failed" else sol), True
             st["qp_x"], st["qp_y"] = sol.x, sol.y
-            if not convex:
-                exact = self.polish(d["h"], d["g"], a_data, l, u, self.polish.guess(a_data, l, u, sol.x, sol.y))
+            working = self.polish.guess(a_data, l, u, sol.x, sol.y)
+            step = self.polish(p_data, d["g"], a_data, l, u, working, shift=DELTA_MIN)
+            if step is not None:
+                working, sol = step[2], QPSolution(step[0], step[1], "solved", True, 0)
+            if not convex and (step is not None or accurate):
+                exact = self.polish(d["h"], d["g"], a_data, l, u, working)
                 if exact is not None:
                     return self._exact(st, exact), False
-            if accurate:
-                break
+            if step is not None or accurate:
+                return sol, False
             sol = self.qp.solve(d["g"], l, u, x0=sol.x, y0=sol.y, accurate=True)
-        st["polished"], st["working"] = False, None
         return sol, False
 
     @staticmethod
@@ -159,7 +168,7 @@ class SQP:
         def build(delta):
             p = h.copy()
             p[self._diag] += delta
-            return self.qp.P.matrix(p)
+            return self.qp.P.view(p)
 
         delta, _, _ = self.convex.search(build, self.sizes[0])
         h[self._diag] += delta
@@ -214,21 +223,25 @@ class SQP:
         return st
 
     def _accept(self, st, found, sol):
-        """Move to the accepted point, shortening the step while the derivatives there are not finite."""
+        """Move to the accepted point, shortening the step while the derivatives there are not finite.
+        found: (z, t) or, for the full step, (z, 1, the derivatives there with the QP's multipliers)."""
         me, mi = self.sizes[1], self.sizes[2]
         z0, old = st["z"], {k: st[k] for k in ("z", "le", "li", "lb")}
-        z, t = found
+        z, t, known = (*found, None)[:3]
         for _ in range(self.o["max_backtracks"] + 1):
             y = sol.y
             st["z"] = z
-            st["le"] = old["le"] + t * (y[:me] - old["le"])
-            st["li"] = np.maximum(old["li"] + t * (y[me:me + mi] - old["li"]), 0.0)
-            st["lb"] = old["lb"] + t * (y[me + mi:] - old["lb"])
-            if self._evaluate(st):          # every value and derivative at z finite
+            if t == 1.0:
+                st["le"], st["li"], st["lb"] = y[:me], np.maximum(y[me:me + mi], 0.0), y[me + mi:]
+            else:
+                st["le"] = old["le"] + t * (y[:me] - old["le"])
+                st["li"] = np.maximum(old["li"] + t * (y[me:me + mi] - old["li"]), 0.0)
+                st["lb"] = old["lb"] + t * (y[me + mi:] - old["lb"])
+            if self._evaluate(st, known):          # every value and derivative at z finite
                 st["it"] += 1
                 st["t"] = t
                 return True
-            t *= 0.5
+            known, t = None, t * 0.5
             z = np.clip(z0 + t * sol.x, self.lo, self.hi)
         st.update(old)
         return False
@@ -247,9 +260,17 @@ class SQP:
         if elastic:
             dphi = min(dphi, 0.0)
         trial = np.clip(z + dz, self.lo, self.hi)
-        phi_t, ce_t, ci_t = self._merit(trial, nu)
+        # the full step's derivatives (with the QP's multipliers): the next iterate's, if it is accepted
+        known = self._derivatives(trial, y[:me], np.maximum(y[me:me + mi], 0.0))
+        if known is None:
+            phi_t, ce_t, ci_t = np.inf, None, None
+        else:
+            ce_t, ci_t = known["ce"], known["ci"]
+            phi_t = float(known["f"]) + nu * self.l1(ce_t, ci_t)
         if np.isfinite(phi_t) and (phi_t <= phi0 + self.o["armijo"] * dphi or abs(dphi) <= 1e-14 * (1 + abs(phi0))):
-            return trial, 1.0
+            return trial, 1.0, known
+        if known is None:
+            phi_t, ce_t, ci_t = self._merit(trial, nu)     # a derivative, not a value, may be what is not finite
         if not elastic:
             soc = self._second_order(st, d, sol, l, u, a_data, ce_t, ci_t, phi0, dphi)
             if soc is not None:

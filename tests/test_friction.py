@@ -85,7 +85,12 @@ def test_friction_halt_converges_to_ipopts_optimum_with_the_momentum_balance(hal
     # contact force and friction together take the object's momentum; friction takes part of it
     np.testing.assert_allclose(contact_impulse + friction_impulse, M * (yd[-1] - yd[0]), atol=1e-8)
     assert 0.1 * M * SPEED < -friction_impulse[1] < M * SPEED
-    assert abs(plan.impulse - friction_impulse[1] - M * SPEED) <= 1e-8     # plan.impulse: of n·f
+    # plan.impulse (of n·f) takes the rest of the momentum, exactly up to the object dynamics' residuals
+    # (each within the feasibility tolerance; summed over the knots and times M they bound the balance)
+    residual = sum(float(np.sum(np.abs(np.asarray(r)[:, 1]))) for name, r in planner.tr._eq_rows(plan.x, p)
+                   if name == "object dynamics")
+    assert residual <= 30 * 1e-8
+    assert abs(plan.impulse - friction_impulse[1] - M * SPEED) <= M * residual + 1e-12
     raw = scenario.read("halt")
     raw["object"]["rolling_friction"], raw["initial"]["velocity"] = MU, [0.0, SPEED, 0.0]
     ref = casadi_peer.build(raw, expand=True).solve()
