@@ -24,12 +24,20 @@ class Planner:
     def __init__(self, structure: Structure, reference_params, options=None):
         """reference_params: a task of this structure, used to find sparsity and scaling.
 
-        options: those of the SQP, and ``qp``: "osqp" (the OSQP library, a Python-driven loop) or
-        "jax" (the whole solve jitted; see `JitPlanner` for jit/vmap from user code)."""
+        options: those of the SQP, ``qp``: "osqp" (the OSQP library, a Python-driven loop) or "jax"
+        (the whole solve jitted; see `JitPlanner` for jit/vmap from user code), and ``hot_start``
+        (osqp; default True): a solve from the default guess solves its first convexified QP on the
+        active set that the last converged such solve's first one had (the default guesses of all
+        tasks share their structure) before asking OSQP for a guess; that QP is strictly convex, so
+        its step is the same, and mostly the whole solve (`scripts/envelope.py`: 56 of 60 random
+        tasks took the same iterations, the others ended alike), only shorter.  False: OSQP's guess
+        every time."""
         self.structure = structure
         self.tr = object_models.transcription(structure)
         self.options = dict(options or {})
         self.qp = self.options.pop("qp", "osqp")
+        self.hot_start = bool(self.options.pop("hot_start", True))
+        self._hot = None                      # the first QP's working set of the last converged solve
         if self.qp not in ("osqp", "jax"):
             raise ValueError(f"options['qp']: unknown QP back-end {self.qp!r} (available: 'osqp', 'jax')")
         p = reference_params
@@ -59,9 +67,12 @@ class Planner:
             return self.jit.plan(params, x0)
         t0 = time.perf_counter()
         lo, hi, guess = self._start(params)
+        hot = self.hot_start and x0 is None
         x0 = guess if x0 is None else x0
         self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=self._sqp)
-        res = solvers.run(self._sqp, x0)
+        res = solvers.run(self._sqp, x0, self._hot if hot else None)
+        if hot and res.status == "converged" and res.hot_start is not None:
+            self._hot = res.hot_start
         plan = self.to_plan(res, params)
         plan.solve_seconds = time.perf_counter() - t0
         return plan

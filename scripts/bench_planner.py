@@ -2,8 +2,12 @@
 
     python scripts/bench_planner.py [SCENARIO] [--repeat N]
 
-Prints the cold first call (compile included), both warm medians, the ratio, and checks that
-both reach the same objective (to 1e-6 relative).  Needs the `bench` extra (casadi).
+Prints the cold first call (compile included), the warm medians and ratios, and checks that both
+reach the same objective (to 1e-6 relative).  jaxto three ways, each from the default guess:
+from scratch (``hot_start`` off: nothing carried over from earlier solves), hot-started by the
+last solve of the same task, and hot-started by a neighbour's solve (solves alternate with the
+task at 5 % more speed: a sweep's or a re-planning loop's case).  IPOPT starts from its default
+guess each time.  Needs the `bench` extra (casadi).
 """
 from __future__ import annotations
 
@@ -17,6 +21,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 
 import casadi_peer  # noqa: E402
+import numpy as np  # noqa: E402
 
 from jaxto import scenario  # noqa: E402
 from jaxto.planner import Planner  # noqa: E402
@@ -32,7 +37,18 @@ def main(argv=None):
     planner, params = Planner.from_scenario(a.scenario)
     first = planner.solve(params)
     cold = time.perf_counter() - t0
-    ours = [planner.solve(params).solve_seconds for _ in range(a.repeat)]
+    scratch, _ = Planner.from_scenario(a.scenario, {"hot_start": False})
+    scratch.solve(params)
+    ours = {"scratch": [scratch.solve(params).solve_seconds for _ in range(a.repeat)],
+            "hot_same_task": [planner.solve(params).solve_seconds for _ in range(a.repeat)]}
+    v = np.asarray(params["initial"]["velocity"], float)
+    neighbour = scenario.set_path(params, "initial.velocity", 1.05 * v)
+    ours["hot_neighbour"], objectives = [], []
+    for _ in range(a.repeat):
+        planner.solve(neighbour)
+        plan = planner.solve(params)
+        ours["hot_neighbour"].append(plan.solve_seconds)
+        objectives.append(plan.objective)
 
     peer = casadi_peer.build(scenario.read(a.scenario), expand=True)
     ref = peer.solve()
@@ -42,13 +58,15 @@ def main(argv=None):
         ref = peer.solve()
         theirs.append(time.perf_counter() - t)
 
-    rel = abs(first.objective - ref["objective"]) / max(1.0, abs(ref["objective"]))
+    scale = max(1.0, abs(ref["objective"]))
+    rel = max(abs(j - ref["objective"]) for j in [first.objective, *objectives]) / scale
+    ipopt = statistics.median(theirs)
     out = {"scenario": a.scenario, "jaxto_status": first.status, "jaxto_objective": first.objective,
            "jaxto_iterations": first.iterations, "ipopt_objective": ref["objective"],
            "ipopt_iterations": ref["iterations"], "objective_rel_diff": rel,
-           "jaxto_cold_seconds": cold, "jaxto_warm_median_s": statistics.median(ours),
-           "ipopt_warm_median_s": statistics.median(theirs),
-           "speedup_vs_ipopt": statistics.median(theirs) / statistics.median(ours)}
+           "jaxto_cold_seconds": cold, "ipopt_warm_median_s": ipopt,
+           "jaxto_warm_median_s": {k: statistics.median(t) for k, t in ours.items()},
+           "speedup_vs_ipopt": {k: ipopt / statistics.median(t) for k, t in ours.items()}}
     print(json.dumps(out, indent=1))
     return 0 if rel <= 1e-6 and first.status == "converged" else 1
 

@@ -65,9 +65,10 @@ def run_jax(nlp, x0, lower, upper, params, options=None) -> Result:
                   multipliers=mult, info={"complementarity": float(st.comp), "penalty": float(st.nu)})
 
 
-def run(sqp: SQP, x0) -> Result:
-    """Run a built SQP from x0 and package the result in the problem's own units."""
-    st = sqp.run(x0)
+def run(sqp: SQP, x0, hot_start=None) -> Result:
+    """Run a built SQP from x0 and package the result in the problem's own units.  hot_start: the
+    Result.hot_start of a neighbouring solve on the same NLP (see SQP.init)."""
+    st = sqp.run(x0, hot_start)
     nlp = sqp.nlp
     s = np.asarray(nlp.s)
     es, is_ = (np.asarray(nlp.eq_scale), np.asarray(nlp.in_scale))
@@ -84,7 +85,7 @@ def run(sqp: SQP, x0) -> Result:
         info.update(sqp.diagnose(st))
     return Result(x=s * st["z"], objective=float(st["d"]["f"]) / nlp.obj_scale, status=st["status"],
                   iterations=st["it"], constraint_violation=st["viol"], kkt_residual=st["stat"],
-                  multipliers=mult, info=info)
+                  multipliers=mult, info=info, hot_start=st["first_working"])
 
 
 def _scatter(v, idx, n):

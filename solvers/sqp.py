@@ -90,11 +90,20 @@ class SQP:
         return stat, float(comp / s_d)
 
     # --- the method ------------------------------------------------------------------------
-    def init(self, x0):
+    def init(self, x0, hot_start=None):
+        """The state at x0.  hot_start: (upper, lower), the active set of a neighbouring solve's first
+        convexified QP (its Result.hot_start), where this solve's first convexified QP is solved before
+        OSQP is asked for a guess.  That QP is strictly convex, so its solution is the same whichever
+        set it starts from (its active set may differ in degenerate rows): the hot start shortens the
+        way (a set that does not settle here is dropped).  This solve's own set is kept as st["first_working"]."""
         n, me, mi, nb = self.sizes
         z = np.clip(np.asarray(x0, float) / self._s, self.lo, self.hi)
-        return dict(z=z, le=np.zeros(me), li=np.zeros(mi), lb=np.zeros(nb), nu=1.0, it=0,
-                    status=None, stall=0, polished=False, best=np.inf, d=None, qp_y=None, qp_x=None)
+        st = dict(z=z, le=np.zeros(me), li=np.zeros(mi), lb=np.zeros(nb), nu=1.0, it=0,
+                  status=None, stall=0, polished=False, best=np.inf, d=None, qp_y=None, qp_x=None,
+                  working=None, first_working=None)
+        if hot_start is not None and all(np.shape(w) == (me + mi + nb,) for w in hot_start):
+            st["hot_start"] = tuple(np.array(w, bool) for w in hot_start)
+        return st
 
     def _derivatives(self, z, le, li):
         """The derivatives at z with multipliers (le, li) as NumPy arrays; None where any is not finite."""
@@ -128,16 +137,30 @@ class SQP:
 
     def _subproblem(self, st, d, a_data, l, u, convex=False):
         """(step, elastic?): the exact-Hessian QP on the last working set if it still holds; else
-        the convexified QP solved exactly on its active set, found from a coarse OSQP solve, and
-        then the exact-Hessian QP on that active set if it settles there, else the convexified
-        step (convex=True: the convexified step); the accurate OSQP solve where the active-set
-        solve does not settle; the elastic QP where the QP is infeasible."""
+        the convexified QP solved exactly on its active set (found from the hot start, or from a
+        coarse OSQP solve), then the exact-Hessian QP on that active set if it settles there, else
+        the convexified step (convex=True: the convexified step); the accurate OSQP solve where
+        the active-set solve does not settle; the elastic QP where the QP is infeasible."""
         if st.get("working") is not None and not convex:
             exact = self.polish(d["h"], d["g"], a_data, l, u, st["working"])
             if exact is not None:
                 return self._exact(st, exact), False
         p_data = self._convex_hessian(d["h"])
         st["polished"], st["working"] = False, None
+
+        def settled(step):
+            if st["it"] == 0:
+                st["first_working"] = step[2]
+            if not convex:
+                exact = self.polish(d["h"], d["g"], a_data, l, u, step[2])
+                if exact is not None:
+                    return self._exact(st, exact), False
+            return QPSolution(step[0], step[1], "solved", True, 0), False
+
+        hot = st.pop("hot_start", None)
+        step = None if hot is None else self.polish(p_data, d["g"], a_data, l, u, hot, shift=DELTA_MIN)
+        if step is not None:      # the convexified QP is strictly convex: the same step as from OSQP's guess
+            return settled(step)
         sol = self.qp.solve(d["g"], l, u, p_data, a_data, st["qp_x"], st["qp_y"])
         for accurate in (False, True):
             if sol.status in ("infeasible", "failed"):
@@ -147,15 +170,14 @@ class SQP:
             working = self.polish.guess(a_data, l, u, sol.x, sol.y)
             step = self.polish(p_data, d["g"], a_data, l, u, working, shift=DELTA_MIN)
             if step is not None:
-                working, sol = step[2], QPSolution(step[0], step[1], "solved", True, 0)
-            if not convex and (step is not None or accurate):
-                exact = self.polish(d["h"], d["g"], a_data, l, u, working)
-                if exact is not None:
-                    return self._exact(st, exact), False
-            if step is not None or accurate:
+                return settled(step)
+            if accurate:
+                if not convex:
+                    exact = self.polish(d["h"], d["g"], a_data, l, u, working)
+                    if exact is not None:
+                        return self._exact(st, exact), False
                 return sol, False
             sol = self.qp.solve(d["g"], l, u, x0=sol.x, y0=sol.y, accurate=True)
-        return sol, False
 
     @staticmethod
     def _exact(st, exact):
@@ -361,8 +383,8 @@ class SQP:
             out["blocking"] = max(worst, key=worst.get)
         return out
 
-    def run(self, x0):
-        st = self.init(x0)
+    def run(self, x0, hot_start=None):
+        st = self.init(x0, hot_start)
         while not self.terminate(st):
             try:
                 st = self.step(st)
