@@ -30,8 +30,8 @@ class Planner:
         active set that the last converged such solve's first one had (the default guesses of all
         tasks share their structure) before asking OSQP for a guess; that QP is strictly convex, so
         its step is the same, and mostly the whole solve (`scripts/envelope.py`: 56 of 60 random
-        tasks took the same iterations, the others ended alike), only shorter.  False: OSQP's guess
-        every time."""
+        tasks took the same iterations, the others ended alike), only shorter.  A hot-started solve
+        that does not converge is solved again without.  False: OSQP's guess every time."""
         self.structure = structure
         self.tr = object_models.transcription(structure)
         self.options = dict(options or {})
@@ -50,7 +50,11 @@ class Planner:
             self.nlp = self.jit.nlp
         else:
             self.options = {"row_labels": self.tr.row_labels(p), **self.options}
-            self.nlp = self.tr.scaled_nlp(p, self._start(p)[2])
+            guess = self._start(p)[2]
+            self.nlp = self.tr.scaled_nlp(p, guess)
+            # compiled now: a solve whose full steps are all taken never calls it, and a first
+            # backtracking mid-run (a re-plan) would pay its compilation
+            self.nlp.values_jit(np.asarray(guess) / np.asarray(self.nlp.s), p)
 
     @classmethod
     def from_scenario(cls, source, options=None):
@@ -71,6 +75,11 @@ class Planner:
         x0 = guess if x0 is None else x0
         self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=self._sqp)
         res = solvers.run(self._sqp, x0, self._hot if hot else None)
+        if hot and self._hot is not None and res.status != "converged":
+            # the path is sensitive on hard tasks (OSQP's coarse guesses later on): never lose a solve
+            # to the hot start that OSQP's own guess would converge
+            self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=self._sqp)
+            res = solvers.run(self._sqp, x0)
         if hot and res.status == "converged" and res.hot_start is not None:
             self._hot = res.hot_start
         plan = self.to_plan(res, params)

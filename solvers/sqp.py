@@ -149,10 +149,13 @@ class SQP:
         st["polished"], st["working"] = False, None
 
         def settled(step):
+            st["qp_x"], st["qp_y"] = step[0], step[1]           # OSQP's next warm start, hot start or not
             if st["it"] == 0:
                 st["first_working"] = step[2]
             if not convex:
-                exact = self.polish(d["h"], d["g"], a_data, l, u, step[2])
+                # from the active set of the (unique) solution itself, not of the route to it, which
+                # may differ in degenerate rows: the exact step is then the same, hot start or not
+                exact = self.polish(d["h"], d["g"], a_data, l, u, self.polish.guess(a_data, l, u, step[0], step[1]))
                 if exact is not None:
                     return self._exact(st, exact), False
             return QPSolution(step[0], step[1], "solved", True, 0), False
