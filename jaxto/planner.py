@@ -26,12 +26,12 @@ class Planner:
 
         options: those of the SQP, ``qp``: "osqp" (the OSQP library, a Python-driven loop) or "jax"
         (the whole solve jitted; see `JitPlanner` for jit/vmap from user code), and ``hot_start``
-        (osqp; default True): a solve from the default guess solves its first convexified QP on the
-        active set that the last converged such solve's first one had (the default guesses of all
-        tasks share their structure) before asking OSQP for a guess; that QP is strictly convex, so
-        its step is the same, and mostly the whole solve (`scripts/envelope.py`: 56 of 60 random
-        tasks took the same iterations, the others ended alike), only shorter.  A hot-started solve
-        that does not converge is solved again without.  False: OSQP's guess every time."""
+        (osqp; default True): a solve from the default guess solves its first QP on the working sets
+        that the last converged such solve's first QP settled on (the default guesses of all tasks
+        share their structure) before asking OSQP for a guess: about 2–3× shorter on a neighbouring
+        task, the same optimum to the tolerances (the first QP is nonconvex, so the path may differ).
+        A hot-started solve that does not converge is solved again without.  False: OSQP's guess
+        every time."""
         self.structure = structure
         self.tr = object_models.transcription(structure)
         self.options = dict(options or {})

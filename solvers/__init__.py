@@ -85,7 +85,8 @@ def run(sqp: SQP, x0, hot_start=None) -> Result:
         info.update(sqp.diagnose(st))
     return Result(x=s * st["z"], objective=float(st["d"]["f"]) / nlp.obj_scale, status=st["status"],
                   iterations=st["it"], constraint_violation=st["viol"], kkt_residual=st["stat"],
-                  multipliers=mult, info=info, hot_start=st["first_working"])
+                  multipliers=mult, info=info,
+                  hot_start=st["first_working"] if st["first_working"]["convex"] is not None else None)
 
 
 def _scatter(v, idx, n):

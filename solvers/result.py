@@ -17,7 +17,7 @@ class Result:
     kkt_residual: float          # scaled stationarity (see solvers.sqp)
     multipliers: dict            # "eq", "ineq" (≥ 0), "bounds" (+ upper, − lower), for the unscaled problem
     info: dict = dataclasses.field(default_factory=dict)
-    hot_start: Any = None        # the first convexified QP's active set (osqp back-end): hot-starts a neighbouring solve
+    hot_start: Any = None        # the first QP's working sets (osqp back-end): hot-start a neighbouring solve (SQP.init)
 
     @property
     def converged(self) -> bool:

@@ -91,18 +91,28 @@ class SQP:
 
     # --- the method ------------------------------------------------------------------------
     def init(self, x0, hot_start=None):
-        """The state at x0.  hot_start: (upper, lower), the active set of a neighbouring solve's first
-        convexified QP (its Result.hot_start), where this solve's first convexified QP is solved before
-        OSQP is asked for a guess.  That QP is strictly convex, so its solution is the same whichever
-        set it starts from (its active set may differ in degenerate rows): the hot start shortens the
-        way (a set that does not settle here is dropped).  This solve's own set is kept as st["first_working"]."""
+        """The state at x0.  hot_start: a neighbouring solve's Result.hot_start, {"exact": the working set
+        its first exact-Hessian step settled on, or None; "convex": the active set of its first
+        convexified QP}, each an (upper, lower) pair of row masks.  This solve's first QP is solved on
+        the exact set first, then its convexified QP from the convex set, before OSQP is asked for a
+        guess; a set that does not settle here is dropped, and where the neighbour's first exact step did
+        not settle, the first step is the convexified one.  The first QP is nonconvex, so the path may
+        differ from OSQP's (the caller may solve again without: jaxto's Planner does when it fails).
+        This solve's own sets are kept as st["first_working"]."""
         n, me, mi, nb = self.sizes
         z = np.clip(np.asarray(x0, float) / self._s, self.lo, self.hi)
         st = dict(z=z, le=np.zeros(me), li=np.zeros(mi), lb=np.zeros(nb), nu=1.0, it=0,
                   status=None, stall=0, polished=False, best=np.inf, d=None, qp_y=None, qp_x=None,
-                  working=None, first_working=None)
-        if hot_start is not None and all(np.shape(w) == (me + mi + nb,) for w in hot_start):
-            st["hot_start"] = tuple(np.array(w, bool) for w in hot_start)
+                  working=None, first_working={"exact": None, "convex": None})
+
+        def rows(pair):
+            ok = pair is not None and all(np.shape(w) == (me + mi + nb,) for w in pair)
+            return tuple(np.array(w, bool) for w in pair) if ok else None
+
+        if hot_start is not None:
+            st["working"], st["hot_start"] = rows(hot_start.get("exact")), rows(hot_start.get("convex"))
+            st["first_working"]["convex"] = st["hot_start"]
+            st["convex_first"] = hot_start.get("exact") is None    # the neighbour's first exact step did not settle
         return st
 
     def _derivatives(self, z, le, li):
@@ -151,8 +161,8 @@ class SQP:
         def settled(step):
             st["qp_x"], st["qp_y"] = step[0], step[1]           # OSQP's next warm start, hot start or not
             if st["it"] == 0:
-                st["first_working"] = step[2]
-            if not convex:
+                st["first_working"]["convex"] = step[2]
+            if not convex and not (st["it"] == 0 and st.get("convex_first")):
                 # from the active set of the (unique) solution itself, not of the route to it, which
                 # may differ in degenerate rows: the exact step is then the same, hot start or not
                 exact = self.polish(d["h"], d["g"], a_data, l, u, self.polish.guess(a_data, l, u, step[0], step[1]))
@@ -162,7 +172,7 @@ class SQP:
 
         hot = st.pop("hot_start", None)
         step = None if hot is None else self.polish(p_data, d["g"], a_data, l, u, hot, shift=DELTA_MIN)
-        if step is not None:      # the convexified QP is strictly convex: the same step as from OSQP's guess
+        if step is not None:      # the convexified QP is strictly convex: the same solution as from OSQP's guess
             return settled(step)
         sol = self.qp.solve(d["g"], l, u, p_data, a_data, st["qp_x"], st["qp_y"])
         for accurate in (False, True):
@@ -185,6 +195,8 @@ class SQP:
     @staticmethod
     def _exact(st, exact):
         st["polished"], st["working"] = True, exact[2]
+        if st["it"] == 0:
+            st["first_working"]["exact"] = exact[2]
         return QPSolution(exact[0], exact[1], "solved", True, 0)
 
     def _convex_hessian(self, h):

@@ -63,8 +63,7 @@ def test_agnostic_contact_is_short_and_hard(halt, agnostic_plan):
 
 
 def test_a_hot_started_solve_reaches_the_same_optimum_without_osqp_on_its_first_qp(halt, monkeypatch):
-    """Hot start (the default): a neighbour's first convexified QP's active set replaces OSQP's guess;
-    the same solve otherwise."""
+    """Hot start (the default): a neighbour's first-QP working sets replace OSQP's guess; same optimum."""
     from solvers.qp_osqp import OSQPBackend
     planner, params, _ = halt
     neighbour = scenario.set_path(params, "initial.velocity", 1.05 * np.asarray(params["initial"]["velocity"]))
@@ -80,10 +79,11 @@ def test_a_hot_started_solve_reaches_the_same_optimum_without_osqp_on_its_first_
     planner.solve(params)
     calls.clear()
     hot = planner.solve(neighbour)
-    assert ref.status == hot.status == "converged" and hot.iterations == ref.iterations   # the same path
+    assert ref.status == hot.status == "converged"
     assert abs(hot.objective - ref.objective) <= 1e-8 * max(1.0, abs(ref.objective))
     np.testing.assert_allclose(hot.x, ref.x, rtol=1e-5, atol=1e-7)
     assert scratch_calls >= 1 and len(calls) < scratch_calls
     # a hot start made for another pattern of rows is ignored, not an error
-    st = planner._sqp.init(np.asarray(hot.x), (np.ones(3, bool), np.zeros(3, bool)))
-    assert "hot_start" not in st
+    wrong = (np.ones(3, bool), np.zeros(3, bool))
+    st = planner._sqp.init(np.asarray(hot.x), {"exact": wrong, "convex": wrong})
+    assert st["working"] is None and st["hot_start"] is None
