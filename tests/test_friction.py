@@ -106,7 +106,11 @@ def test_the_frictionless_planner_is_narrower_refuses_friction_and_agrees_at_zer
     assert len(planner.nlp.je.rows) < len(wide.nlp.je.rows) and len(planner.nlp.h.rows) < len(wide.nlp.h.rows)
     with pytest.raises(scenario.ScenarioError, match="object.rolling_friction"):
         planner.solve(friction_task(params))
-    other = wide.solve(params)
+    wide.hot_start = False              # both from OSQP's guess (as `halt`'s first solve): the same path
+    try:
+        other = wide.solve(params)
+    finally:
+        wide.hot_start = True
     assert plan.status == other.status == "converged"
     assert abs(plan.objective - other.objective) <= 1e-9 * abs(other.objective)
     np.testing.assert_allclose(plan.x, other.x, rtol=1e-6, atol=1e-8)
