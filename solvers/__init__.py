@@ -14,6 +14,7 @@ jax.config.update("jax_enable_x64", True)
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .diagnosis import diagnose  # noqa: E402
 from .nlp import ScaledNLP  # noqa: E402
 from .result import STATUSES, Result  # noqa: E402
 from .sqp import SQP  # noqa: E402
@@ -82,7 +83,7 @@ def run(sqp: SQP, x0, hot_start=None) -> Result:
                       constraint_violation=np.inf, kkt_residual=np.inf, multipliers=mult, info=info)
     info["complementarity"] = st["comp"]
     if st["status"] != "converged":
-        info.update(sqp.diagnose(st))
+        info.update(diagnose(sqp, st))
     return Result(x=s * st["z"], objective=float(st["d"]["f"]) / nlp.obj_scale, status=st["status"],
                   iterations=st["it"], constraint_violation=st["viol"], kkt_residual=st["stat"],
                   multipliers=mult, info=info,

@@ -8,7 +8,7 @@ point where the elastic steps no longer reduce the violation, whatever ν, and w
 linearised constraints offer no step that would, is reported "infeasible".  A trial point where the functions or their derivatives are not finite is
 rejected like one that does not decrease the merit (shorter steps); no NaN leaves the solver.
 Optional row labels (options["row_labels"]: {"eq", "ineq", "bounds"} → a name per row) let
-a non-converged result name the constraint group it could not satisfy.  The object follows
+a non-converged result name the constraint group it could not satisfy (solvers.diagnosis).  The object follows
 the init/step/terminate pattern; state is a dict.
 """
 from __future__ import annotations
@@ -371,32 +371,6 @@ class SQP:
         lin = self._linear_part(d, sol.x)
         before = self.l1(d["ce"], d["ci"])
         return before - self.l1(d["ce"] + lin[:me], d["ci"] + lin[me:]) <= 1e-4 * before
-
-    def diagnose(self, st):
-        """Where a point fails: the largest violation per labelled constraint group, the worst
-        group ("blocking"), and the groups of active inequalities and bounds by multiplier size."""
-        labels = self.o["row_labels"]
-        if not labels or st["d"] is None:
-            return {}
-        es, is_ = self._unscale
-        d = st["d"]
-        worst, active = {}, {}
-
-        def add(table, names, values):
-            for name, v in zip(np.asarray(names, dtype=object), values):
-                if name is not None and v > table.get(name, 0.0):
-                    table[name] = float(v)
-
-        add(worst, labels.get("eq", ()), np.abs(d["ce"]) / es)
-        add(worst, labels.get("ineq", ()), np.maximum(d["ci"], 0) / is_)
-        add(active, labels.get("ineq", ()), st["li"])
-        if "bounds" in labels:
-            add(active, np.asarray(labels["bounds"], dtype=object)[self.bounded], np.abs(st["lb"]))
-        out = {"violation_by_group": worst,
-               "active_groups": sorted((k for k, v in active.items() if v > 1e-9), key=lambda k: -active[k])}
-        if worst and max(worst.values()) > self.o["feasibility_tol"]:
-            out["blocking"] = max(worst, key=worst.get)
-        return out
 
     def run(self, x0, hot_start=None):
         st = self.init(x0, hot_start)
