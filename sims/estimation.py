@@ -52,45 +52,60 @@ def _model(theta, tau):
 
 @jax.jit
 def _fit(tau, pos, mask, theta0):
-    """L-BFGS on the mean squared residual (in mm², over θ in units of mm, cm/s and 0.01 so that its
-    Hessian is near the identity for a window of tenths of a second) from theta0, until the gradient is below TOLERANCE
-    or after ITERATIONS: (theta, loss, iterations)."""
+    """L-BFGS on the mean squared residual (mm²) from theta0, in coordinates z with θ = θ0 + S z
+    where S Sᵀ is the inverse Gauss–Newton Hessian at θ0: the loss's Hessian in z is then near the
+    identity (in θ itself the columns 1, τ, τ² of a short window are nearly parallel and L-BFGS
+    took about 20 iterations).  Until the gradient is below TOLERANCE or after ITERATIONS:
+    (theta, the fitted positions, iterations)."""
     w = mask / jnp.maximum(jnp.sum(mask), 1.0)
 
-    nu = (theta0.shape[0] - 1) // 2
-    scale = jnp.concatenate([jnp.full(nu, 1e-3), jnp.full(nu, 1e-2), jnp.full(1, 1e-2)])   # m, m/s, μ_r
-
-    def loss(z):
-        r = (_model(scale * z, tau) - pos) * 1e3
+    def loss_at(theta):
+        r = (_model(theta, tau) - pos) * 1e3
         return jnp.sum(w * jnp.sum(r**2, axis=-1))
+
+    J = jax.jacfwd(lambda th: (jnp.sqrt(w)[:, None] * _model(th, tau) * 1e3).ravel())(theta0)
+    H = J.T @ J
+    H = H + (1e-12 * jnp.trace(H) + 1e-300) * jnp.eye(H.shape[0])
+    S = jax.scipy.linalg.solve_triangular(jnp.linalg.cholesky(H), jnp.eye(H.shape[0]), lower=True).T
+    S = jnp.where(jnp.all(jnp.isfinite(S)), S, jnp.eye(H.shape[0]))
+    loss = lambda z: loss_at(theta0 + S @ z)   # noqa: E731
 
     opt = optax.lbfgs()
     value_and_grad = optax.value_and_grad_from_state(loss)
 
     def step(carry):
-        theta, state, it, _ = carry
-        value, grad = value_and_grad(theta, state=state)
-        updates, state = opt.update(grad, state, theta, value=value, grad=grad, value_fn=loss)
-        return optax.apply_updates(theta, updates), state, it + 1, optax.tree.norm(grad)
+        z, state, it, _ = carry
+        value, grad = value_and_grad(z, state=state)
+        updates, state = opt.update(grad, state, z, value=value, grad=grad, value_fn=loss)
+        return optax.apply_updates(z, updates), state, it + 1, optax.tree.norm(grad)
 
     def going(carry):
         return (carry[2] < ITERATIONS) & (carry[3] > TOLERANCE)
 
-    z0 = theta0 / scale
+    z0 = jnp.zeros_like(theta0)
     z, _, it, _ = jax.lax.while_loop(going, step, (z0, opt.init(z0), 0, jnp.inf))
-    return scale * z, loss(z), it
+    theta = theta0 + S @ z
+    return theta, _model(theta, tau), it
 
 
 def _start(tau, pos, n):
-    """The default first guess: the first sample, the mean velocity over the window, no friction."""
-    return np.concatenate([pos[0], (pos[n - 1] - pos[0]) / max(tau[n - 1], 1e-3), [0.0]])
+    """The first guess: a quadratic per coordinate by linear least squares (y0, ẏ0 and an
+    acceleration), its acceleration's component against the motion read as μ_r g.  That is the
+    optimum itself for motion along one axis that does not stop in the window, so L-BFGS only
+    polishes it (1–3 iterations instead of about 25 from the first sample and the mean velocity)."""
+    t = tau[:n]
+    coef = np.linalg.lstsq(np.stack([np.ones_like(t), t, t**2], 1), pos[:n], rcond=None)[0]
+    y0, v0, acc = coef[0], coef[1], 2.0 * coef[2]
+    speed = np.linalg.norm(v0)
+    mu = -float(acc @ v0) / (speed * GRAVITY) if speed > 0 else 0.0
+    return np.concatenate([y0, v0, [mu]])
 
 
 def fit(times, positions) -> Estimate:
     """Fit (y0, ẏ0, μ_r) to positions (T, ν) sampled at times (T,), T ≥ 4, at most MAX_SAMPLES (the latest kept).
 
-    Always from the default first guess: warm-starting from the previous estimate of a grown window
-    took as many iterations (24 against 24: L-BFGS rebuilds its curvature either way)."""
+    Always from the least-squares first guess (`_start`), which is nearer than the previous
+    estimate of a grown window."""
     times, positions = np.asarray(times, np.float64), np.asarray(positions, np.float64)
     if len(times) < 4:
         raise ValueError(f"estimation needs at least 4 samples (got {len(times)})")
@@ -102,9 +117,8 @@ def fit(times, positions) -> Estimate:
     mask = np.concatenate([np.ones(n), np.zeros(pad)])
     theta0 = _start(tau, pos, n)
     with jax.enable_x64(True):
-        theta, _, it = _fit(jnp.asarray(tau), jnp.asarray(pos), jnp.asarray(mask), jnp.asarray(theta0))
-        pred = np.asarray(_model(theta, jnp.asarray(tau[:n])))
-    theta = np.asarray(theta)
+        theta, pred, it = _fit(jnp.asarray(tau), jnp.asarray(pos), jnp.asarray(mask), jnp.asarray(theta0))
+    theta, pred = np.asarray(theta), np.asarray(pred)[:n]
     res = np.sum((positions - pred) ** 2)
     tot = np.sum((positions - positions.mean(0)) ** 2)
     return Estimate(theta[:nu], theta[nu:2 * nu], float(theta[-1]), float(times[0]),

@@ -2,12 +2,17 @@
 
 min ½dᵀPd + gᵀd + ν(Σv + Σw + Σs)  s.t.  ce + Je d = v − w,  ci + Ji d ≤ s,  bounds on d,  v, w, s ≥ 0.
 Always feasible; its step is a descent direction of the l1 merit with the same ν.
+OSQP stops it at MAX_ITER ADMM iterations: at the large ν of an infeasible task it never meets
+1e-6 anyway (4,000 iterations and "inaccurate" every time on a `halt` task with a 1 N force limit),
+and 1,000 reach the same "infeasible" verdict about 3× sooner.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from .qp_osqp import OSQPBackend, QPSolution
+
+MAX_ITER = 1000
 
 
 class ElasticQP:
@@ -25,7 +30,8 @@ class ElasticQP:
         self._slack_signs = np.concatenate([-np.ones(me), np.ones(me), -np.ones(mi)])
         self._rows, self._cols = np.concatenate(rows), np.concatenate(cols)
         self.ns = ns
-        self._backend = OSQPBackend(p_rows, p_cols, self._rows, self._cols, n + ns, me + mi + nb + ns)
+        self._backend = OSQPBackend(p_rows, p_cols, self._rows, self._cols, n + ns, me + mi + nb + ns,
+                                    max_iter=MAX_ITER)
 
     def reset(self):
         self._backend.reset()
