@@ -7,7 +7,8 @@ reach the same objective (to 1e-6 relative).  jaxto three ways, each from the de
 from scratch (``hot_start`` off: nothing carried over from earlier solves), hot-started by the
 last solve of the same task, and hot-started by a neighbour's solve (solves alternate with the
 task at 5 % more speed: a sweep's or a re-planning loop's case).  IPOPT starts from its default
-guess each time.  Needs the `bench` extra (casadi).
+guess each time.  The solves are interleaved (ours, then IPOPT's, N times), so that a drift in
+the machine's speed reaches both alike.  Needs the `bench` extra (casadi).
 """
 from __future__ import annotations
 
@@ -39,21 +40,20 @@ def main(argv=None):
     cold = time.perf_counter() - t0
     scratch, _ = Planner.from_scenario(a.scenario, {"hot_start": False})
     scratch.solve(params)
-    ours = {"scratch": [scratch.solve(params).solve_seconds for _ in range(a.repeat)],
-            "hot_same_task": [planner.solve(params).solve_seconds for _ in range(a.repeat)]}
     v = np.asarray(params["initial"]["velocity"], float)
     neighbour = scenario.set_path(params, "initial.velocity", 1.05 * v)
-    ours["hot_neighbour"], objectives = [], []
-    for _ in range(a.repeat):
+    peer = casadi_peer.build(scenario.read(a.scenario), expand=True)
+    ref = peer.solve()
+    ours = {"scratch": [], "hot_same_task": [], "hot_neighbour": []}
+    theirs, objectives = [], []
+    for _ in range(a.repeat):        # interleaved, so that both see the same machine (its speed drifts)
+        ours["scratch"].append(scratch.solve(params).solve_seconds)
+        planner.solve(params)
+        ours["hot_same_task"].append(planner.solve(params).solve_seconds)
         planner.solve(neighbour)
         plan = planner.solve(params)
         ours["hot_neighbour"].append(plan.solve_seconds)
         objectives.append(plan.objective)
-
-    peer = casadi_peer.build(scenario.read(a.scenario), expand=True)
-    ref = peer.solve()
-    theirs = []
-    for _ in range(a.repeat):
         t = time.perf_counter()
         ref = peer.solve()
         theirs.append(time.perf_counter() - t)
