@@ -5,8 +5,9 @@
 Times, after compilation, (a) the fit of a 0.2 s window of 100 Hz positions (sims.estimation),
 (b) the first plan from the default guess (the pipeline's planner call, jaxto.replanning.Planning:
 the osqp Planner by default; --qp jax: the jitted JitPlanner; the task as the pipeline builds it),
-(c) a re-plan 50 ms later from a moving end-effector, warm-started from the previous plan, and
-(d) the same re-plan from the default guess. Medians over N noisy windows.
+(c) a re-plan 50 ms later from a moving end-effector, warm-started from the previous plan's x, and
+(d) the same re-plan from the default guess (hot-started: what the re-planning pipeline runs,
+jaxto.replanning).  Medians over N noisy windows; "estimate + re-plan" is (a) + (d).
 """
 from __future__ import annotations
 
@@ -68,7 +69,7 @@ def main():
             status[key].append(q.status)
     ms = {k: 1e3 * float(np.median(v)) for k, v in rows.items()}
     out = {"scenario": a.scenario, "qp": a.qp, "repeat": a.repeat, "compile_seconds": compile_s, "median_ms": ms,
-           "estimate_plus_plan_ms": ms["fit"] + ms["plan_guess"], "estimate_plus_replan_ms": ms["fit"] + ms["replan_warm"],
+           "estimate_plus_plan_ms": ms["fit"] + ms["plan_guess"], "estimate_plus_replan_ms": ms["fit"] + ms["replan_guess"],
            "converged": {k: float(np.mean([s == "converged" for s in v])) for k, v in status.items()},
            "device": str(jax.devices()[0])}
     if a.json:
