@@ -54,9 +54,9 @@ def _model(theta, tau):
 def _fit(tau, pos, mask, theta0):
     """L-BFGS on the mean squared residual (mm²) from theta0, in coordinates z with θ = θ0 + S z
     where S Sᵀ is the inverse Gauss–Newton Hessian at θ0: the loss's Hessian in z is then near the
-    identity (in θ itself the columns 1, τ, τ² of a short window are nearly parallel and L-BFGS
-    took about 20 iterations).  Until the gradient is below TOLERANCE or after ITERATIONS:
-    (theta, the fitted positions, iterations)."""
+    identity, which is also L-BFGS's first inverse-Hessian guess (in θ itself the columns 1, τ, τ²
+    of a short window are nearly parallel and L-BFGS took about 20 iterations).  Until the
+    gradient is below TOLERANCE or after ITERATIONS: (theta, the fitted positions, iterations)."""
     w = mask / jnp.maximum(jnp.sum(mask), 1.0)
 
     def loss_at(theta):
@@ -64,13 +64,13 @@ def _fit(tau, pos, mask, theta0):
         return jnp.sum(w * jnp.sum(r**2, axis=-1))
 
     J = jax.jacfwd(lambda th: (jnp.sqrt(w)[:, None] * _model(th, tau) * 1e3).ravel())(theta0)
-    H = J.T @ J
+    H = 2.0 * J.T @ J                       # the loss's Gauss–Newton Hessian
     H = H + (1e-12 * jnp.trace(H) + 1e-300) * jnp.eye(H.shape[0])
     S = jax.scipy.linalg.solve_triangular(jnp.linalg.cholesky(H), jnp.eye(H.shape[0]), lower=True).T
     S = jnp.where(jnp.all(jnp.isfinite(S)), S, jnp.eye(H.shape[0]))
     loss = lambda z: loss_at(theta0 + S @ z)   # noqa: E731
 
-    opt = optax.lbfgs()
+    opt = optax.lbfgs(scale_init_precond=False)
     value_and_grad = optax.value_and_grad_from_state(loss)
 
     def step(carry):
@@ -92,7 +92,8 @@ def _start(tau, pos, n):
     """The first guess: a quadratic per coordinate by linear least squares (y0, ẏ0 and an
     acceleration), its acceleration's component against the motion read as μ_r g.  That is the
     optimum itself for motion along one axis that does not stop in the window, so L-BFGS only
-    polishes it (1–3 iterations instead of about 25 from the first sample and the mean velocity)."""
+    polishes it (4–8 iterations with `_fit`'s whitening, against about 27 from the first sample
+    and the mean velocity in scaled units)."""
     t = tau[:n]
     coef = np.linalg.lstsq(np.stack([np.ones_like(t), t, t**2], 1), pos[:n], rcond=None)[0]
     y0, v0, acc = coef[0], coef[1], 2.0 * coef[2]
