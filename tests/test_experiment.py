@@ -22,6 +22,7 @@ def test_fit_recovers_the_model_and_agrees_with_linear_least_squares():
     assert abs(est.friction - 0.02) < 1e-7 and abs(est.velocity[1] - 0.66) < 1e-7 and est.r2 > 1 - 1e-12
     noisy = _motion(t - t[0], y0, 0.66, 0.02) + 1e-3 * np.random.default_rng(1).standard_normal((len(t), 3))
     est = estimation.fit(t, noisy)
+    assert est.iterations <= 8          # whitened from the least-squares start: a few (about 27 without)
     # independent solution: along one axis (u = 1) the model is linear in (y0, ẏ0, μ)
     tau = t - t[0]
     one = estimation.fit(t, noisy[:, 1:2])
