@@ -118,7 +118,7 @@ def fit(times, positions) -> Estimate:
     mask = np.concatenate([np.ones(n), np.zeros(pad)])
     theta0 = _start(tau, pos, n)
     with jax.enable_x64(True):
-        theta, pred, it = _fit(jnp.asarray(tau), jnp.asarray(pos), jnp.asarray(mask), jnp.asarray(theta0))
+        theta, pred, it = _fit(tau, pos, mask, theta0)
     theta, pred = np.asarray(theta), np.asarray(pred)[:n]
     res = np.sum((positions - pred) ** 2)
     tot = np.sum((positions - positions.mean(0)) ** 2)
