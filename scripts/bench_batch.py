@@ -52,15 +52,18 @@ def main(argv=None):
     ap.add_argument("--hi", type=float, default=0.85)
     ap.add_argument("--ipopt", action="store_true")
     ap.add_argument("--lanes", type=int, default=None, help="Sweep lanes (default: 1 on CPU, 256 on GPU; 0: all)")
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="planner options (solvers.sqp_jax.DEFAULTS)")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
     k = min(a.n, a.one_by_one or a.n)
     values = np.linspace(a.lo, a.hi, a.n)
     pick = np.linspace(0, a.n - 1, k).round().astype(int)
     structure, params = scenario.load(a.scenario)
-    out = Progress(device=str(jax.devices()[0]), n=a.n, one_by_one_sample=k)
+    out = Progress(device=str(jax.devices()[0]), device_kind=jax.devices()[0].device_kind, n=a.n,
+                   one_by_one_sample=k, options=a.set)
 
-    jp = JitPlanner(structure, params)
+    options = {k: float(v) if "." in v or "e" in v else int(v) for k, v in (o.split("=") for o in a.set)}
+    jp = JitPlanner(structure, params, options)
     sweep = Sweep(jp, params, KEY, lanes=a.lanes)
     out["lanes"] = sweep.lanes
     out["compile_batch_s"] = sweep.compile(a.n)

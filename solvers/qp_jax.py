@@ -20,6 +20,7 @@ import jax.numpy as jnp
 
 from .coo import COO
 from .kkt_dense import DenseKKT
+from .lanes import when
 
 SOLVED, INACCURATE, INFEASIBLE, UNBOUNDED, FAILED = range(5)
 STATUS = ("solved", "inaccurate", "infeasible", "unbounded", "failed")
@@ -166,8 +167,8 @@ class JaxQP:
 
         def body(st):
             fac, stale = st.fac
-            fac, ok = jax.lax.cond(stale, lambda: k.factor(ops, self._rho_vec(st.rho, l, u), o["sigma"]),
-                                   lambda: (fac, jnp.ones((), bool)))
+            fac, ok = when(stale, lambda: k.factor(ops, self._rho_vec(st.rho, l, u), o["sigma"]),
+                           (fac, jnp.ones((), bool)))
             rho_v = self._rho_vec(st.rho, l, u)
             x, z, y, dx, dy = self._iterate(ops, fac, q, l, u, rho_v, (st.x, st.z, st.y, st.dx, st.dy),
                                             o["check"], penalty)
