@@ -26,7 +26,7 @@ SOLVED, INACCURATE, INFEASIBLE, UNBOUNDED, FAILED = range(5)
 STATUS = ("solved", "inaccurate", "infeasible", "unbounded", "failed")
 DEFAULTS = dict(rho=0.1, sigma=1e-6, alpha=1.6, eps_abs=1e-6, eps_rel=1e-6, eps_pinf=1e-6, eps_dinf=1e-6,
                 max_iter=4000, check=25, adapt_tol=5.0, polish=True, delta=1e-6, refine=3, rho_eq=1e3,
-                scaling=10)
+                scaling=10, inverse=False)
 RHO_MIN, RHO_MAX, BIG = 1e-6, 1e6, 1e20
 
 
@@ -121,7 +121,8 @@ class JaxQP:
 
         def one(_, c):
             x, z, y, _, _ = c
-            xt = k.solve(fac, sig * x - q + k.armv(ops, rho_v * z - y))
+            rhs = sig * x - q + k.armv(ops, rho_v * z - y)
+            xt = fac @ rhs if o["inverse"] else k.solve(fac, rhs)
             zt = k.amv(ops, xt)
             xn = alpha * xt + (1 - alpha) * x
             v = alpha * zt + (1 - alpha) * z
@@ -132,6 +133,16 @@ class JaxQP:
             return xn, zn, yn, xn - x, yn - y
 
         return jax.lax.fori_loop(0, n_iter, one, c)
+
+    def _admm_factor(self, ops, rho, l, u):
+        """(factor, ok) of the ADMM system for ρ; with ``inverse``, the factor is M⁻¹ itself (one
+        matrix-vector product an iteration instead of the factor's sequential solve)."""
+        k = self.kkt
+        fac, ok = k.factor(ops, self._rho_vec(rho, l, u), self.o["sigma"])
+        if self.o["inverse"]:
+            eye = jnp.eye(self.P.shape[0], dtype=l.dtype)
+            fac = jax.vmap(lambda e: k.solve(fac, e), in_axes=1, out_axes=1)(eye)
+        return fac, ok
 
     # --- the solver -------------------------------------------------------------------------
     def solve(self, p_data, q, a_data, l, u, x0=None, y0=None, penalty=jnp.inf, active=True) -> QPOut:
@@ -159,7 +170,7 @@ class JaxQP:
         y = jnp.zeros(m, dt) if y0 is None else c_ * y0 / e_
         z = jnp.clip(k.amv(ops, x), l, u)
         rho0 = jnp.asarray(o["rho"], dt)
-        fac0 = jax.eval_shape(lambda: k.factor(ops, self._rho_vec(rho0, l, u), o["sigma"])[0])
+        fac0 = jax.eval_shape(lambda: self._admm_factor(ops, rho0, l, u)[0])
         fac0 = jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), fac0)
         st = _State(x, z, y, jnp.zeros(n, dt), jnp.zeros(m, dt), rho0, fac0, jnp.zeros((), jnp.int32),
                     jnp.where(active, -1, INACCURATE).astype(jnp.int32))
@@ -167,8 +178,7 @@ class JaxQP:
 
         def body(st):
             fac, stale = st.fac
-            fac, ok = when(stale, lambda: k.factor(ops, self._rho_vec(st.rho, l, u), o["sigma"]),
-                           (fac, jnp.ones((), bool)))
+            fac, ok = when(stale, lambda: self._admm_factor(ops, st.rho, l, u), (fac, jnp.ones((), bool)))
             rho_v = self._rho_vec(st.rho, l, u)
             x, z, y, dx, dy = self._iterate(ops, fac, q, l, u, rho_v, (st.x, st.z, st.y, st.dx, st.dy),
                                             o["check"], penalty)
