@@ -138,7 +138,9 @@ def test_block_kkt_rejects_a_non_banded_pattern():
         BlockKKT(P, A, 5, 2)
 
 
-def test_jax_qp_under_vmap_with_the_block_kkt():
+@pytest.mark.parametrize("inverse", [False, True])
+def test_jax_qp_under_vmap_with_the_block_kkt(inverse):
+    """Batched (the refactorisation a branch on any member's ρ change), by the factor or its explicit inverse."""
     rng = np.random.default_rng(3)
     P, A, K, b = _banded(rng)
     n, m = P.shape[0], A.shape[0]
@@ -146,7 +148,7 @@ def test_jax_qp_under_vmap_with_the_block_kkt():
     shift = 1e-2 - min(0.0, float(jnp.min(jnp.linalg.eigvalsh(Pd))))
     pd = Pd[P.rows, P.cols] + jnp.where(P.rows == P.cols, shift, 0.0)
     ad = jnp.asarray(rng.standard_normal(len(A.rows)))
-    qp = JaxQP(P, A, BlockKKT(P, A, K, b))
+    qp = JaxQP(P, A, BlockKKT(P, A, K, b), inverse=inverse)
     qs = jnp.asarray(rng.standard_normal((4, n)))
     l, u = -jnp.ones(m), jnp.ones(m)
     out = jax.jit(jax.vmap(qp.solve, in_axes=(None, 0, None, None, None)))(pd, qs, ad, l, u)
