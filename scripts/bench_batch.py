@@ -1,6 +1,7 @@
 """A batch of `halt` tasks over ẏ_0 (one jitted call) against the same tasks solved one by one, in one run.
 
     python scripts/bench_batch.py [--n 32] [--one-by-one K] [--lo 0.45] [--hi 0.85] [--lanes L] [--ipopt] [--json]
+                                  [--set KEY=VALUE ...]      # planner options, e.g. qp_inverse=0 qp_max_iter=500
 
 The batch is `jaxto.sweep.Sweep`: vmapped L tasks at a time (--lanes; default 1 on CPU, 256 on GPU).
 Times: the cold compile of the batch (AOT) and of one jitted solve; the warm batch; K warm

@@ -9,7 +9,9 @@ the active set guessed from the duals, solved with a δ-regularised KKT plus ite
 refinement, kept when it is at least as accurate.  Statuses are data (int codes, `STATUS`).
 With a finite `penalty` ν the constraints become the elastic penalty ν·dist₁(Ax, [l, u]):
 only the z-update changes (the prox of that penalty instead of the projection), so the SQP's
-elastic subproblem needs no slack variables.
+elastic subproblem needs no slack variables.  With ``inverse`` the ADMM iterations multiply by M⁻¹,
+formed from the factor once per ρ (for GPUs); a refactorisation is a branch that a vmapped batch
+takes only when some member's ρ changed (`solvers.lanes`).
 """
 from __future__ import annotations
 
