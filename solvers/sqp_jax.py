@@ -29,7 +29,8 @@ from .result import STATUSES
 CONVERGED, NLP_INFEASIBLE, MAX_ITERATIONS, FAILED = (STATUSES.index(s) for s in STATUSES)
 DEFAULTS = dict(max_iterations=200, feasibility_tol=1e-8, stationarity_tol=1e-6, complementarity_tol=1e-6,
                 armijo=1e-4, max_backtracks=12, nu_max=1e8, stall_iterations=6,
-                qp_eps=1e-5, qp_max_iter=1000, qp_scaling=10, qp_inverse=None)
+                qp_eps=1e-5, qp_max_iter=1000, qp_scaling=10,
+                qp_inverse=False)    # ADMM by an explicit M⁻¹: one product an iteration (for GPUs; see qp_jax)
 
 
 class State(NamedTuple):
@@ -87,16 +88,9 @@ class JaxSQP:
         self.kkt = BlockKKT(self.H, self.A, *blocks) if blocks else DenseKKT(self.H, self.A)
         self.qp = JaxQP(self.H, self.A, self.kkt, eps_abs=self.o["qp_eps"], eps_rel=self.o["qp_eps"],
                         eps_pinf=1e-5, eps_dinf=1e-5, max_iter=self.o["qp_max_iter"], polish=False,
-                        scaling=self.o["qp_scaling"], inverse=self._inverse())
+                        scaling=self.o["qp_scaling"], inverse=bool(self.o["qp_inverse"]))
         self.exact = ExactStep(self.kkt, np.arange(self.m) < me)
         self._hdiag = jnp.asarray(nlp.h.rows == nlp.h.cols, dtype=float)
-
-    def _inverse(self):
-        """ADMM by an explicit M⁻¹ (option qp_inverse; None: off a CPU): one matrix-vector product an
-        iteration, which a GPU does in one pass, against the factor's 2K sequential block steps."""
-        if self.o["qp_inverse"] is None:
-            return jax.default_backend() != "cpu"
-        return bool(self.o["qp_inverse"])
 
     # --- measures -------------------------------------------------------------------------
     def _evaluate(self, z, le, li, lb, params, lo, hi):
