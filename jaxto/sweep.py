@@ -42,24 +42,18 @@ class Sweep:
     75 s all at once, 54 s in 512 lanes, 46 s in 256, 59 s in 128, 67 s in 64)."""
 
     def __init__(self, planner: JitPlanner, params, key: str, devices=None, lanes=None):
-        scenario.get_path(params, key)                      # names the key, or suggests one
+        check_request(planner.structure, params, key, lanes=lanes)
         self.planner, self.params, self.key = planner, params, key
         self.mesh = sharding.mesh(devices)
         self.devices = sharding.names(self.mesh)
         if lanes is None:
             lanes = 1 if self.mesh.devices.flat[0].platform == "cpu" else GPU_LANES
-        if lanes < 0:
-            raise scenario.ScenarioError(f"--lanes: must be 0 (all) or more (got {lanes})")
         self.lanes = lanes
         one = lambda v: planner.solve(scenario.set_path(params, key, v))   # noqa: E731
         batched = (jax.vmap(one) if not lanes else
                    lambda v: jax.lax.map(one, v, batch_size=lanes if lanes > 1 else None))
         self._fn = jax.jit(sharding.spmd(batched, self.mesh))
         self._compiled = {}
-
-    def check(self, values):
-        for v in values:                                    # every task range-checked before tracing
-            scenario.check_params(scenario.set_path(self.params, self.key, float(v)), self.planner.structure)
 
     def compile(self, n: int) -> float:
         """Compile for a batch of n (seconds; the persistent cache makes a second process fast)."""
@@ -79,6 +73,16 @@ class Sweep:
         t0 = time.perf_counter()
         sol = jax.block_until_ready(sharding.run(fn, self.mesh, values))
         return sol, time.perf_counter() - t0
+
+
+def check_request(structure, params, key, values=(), lanes=None):
+    """Bad input, found before a planner is built (seconds of work): the key (naming a near one),
+    ``lanes`` and every swept task's ranges; a ScenarioError names what is wrong."""
+    scenario.get_path(params, key)
+    if lanes is not None and lanes < 0:
+        raise scenario.ScenarioError(f"--lanes: must be 0 (all) or more (got {lanes})")
+    for v in values:
+        scenario.check_params(scenario.set_path(params, key, float(v)), structure)
 
 
 def summary(structure, values, sol, seconds, compile_seconds, devices) -> dict:

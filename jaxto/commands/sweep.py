@@ -32,7 +32,7 @@ def run(args) -> int:
 
     from .. import scenario, sharding
     from ..jit_planner import JitPlanner
-    from ..sweep import Sweep, parse_values, summary
+    from ..sweep import Sweep, check_request, parse_values, summary
 
     sharding.initialize()
     values = parse_values(args.values)
@@ -40,9 +40,9 @@ def run(args) -> int:
     structure, params = scenario.load(args.scenario)
     if args.param == "object.rolling_friction":                  # a sweep into friction needs its derivatives
         structure = scenario.with_friction(structure)
+    check_request(structure, params, args.param, values, args.lanes)   # before the planner's build
     planner = JitPlanner(structure, params)
     sweep = Sweep(planner, params, args.param, args.devices, args.lanes)
-    sweep.check(values)
     compile_seconds = sweep.compile(len(values))
     sol, seconds = sweep(values)
     result = summary(structure, values, sol, seconds, compile_seconds, sweep.devices)
