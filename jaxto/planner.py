@@ -37,7 +37,7 @@ class Planner:
         self.options = dict(options or {})
         self.qp = self.options.pop("qp", "osqp")
         self.hot_start = bool(self.options.pop("hot_start", True))
-        self._hot = None                      # the first convexified QP's active set of the last converged solve
+        self._hot = None                      # Result.hot_start of the last converged solve from the default guess
         if self.qp not in ("osqp", "jax"):
             raise ValueError(f"options['qp']: unknown QP back-end {self.qp!r} (available: 'osqp', 'jax')")
         p = reference_params

@@ -48,8 +48,7 @@ def main(argv=None):
     theirs, objectives = [], []
     for _ in range(a.repeat):        # interleaved, so that both see the same machine (its speed drifts)
         ours["scratch"].append(scratch.solve(params).solve_seconds)
-        planner.solve(params)
-        ours["hot_same_task"].append(planner.solve(params).solve_seconds)
+        ours["hot_same_task"].append(planner.solve(params).solve_seconds)   # its last solve: params
         planner.solve(neighbour)
         plan = planner.solve(params)
         ours["hot_neighbour"].append(plan.solve_seconds)

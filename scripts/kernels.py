@@ -1,4 +1,4 @@
-"""Time the planner's linear-algebra kernels vmapped over L lanes (variants side by side), on `halt`'s first QP.
+"""Time the planner's linear-algebra kernels vmapped over L lanes (block-banded against dense), on `halt`'s first QP.
 
     python scripts/kernels.py [--lanes 1 256] [--reps 20]
 """
@@ -18,8 +18,7 @@ import numpy as np  # noqa: E402
 jax.config.update("jax_enable_x64", True)
 
 from jaxto.jit_planner import JitPlanner  # noqa: E402
-from solvers.kkt_block import BlockKKT  # noqa: E402
-from solvers.qp_jax import JaxQP  # noqa: E402
+from solvers.kkt_dense import DenseKKT  # noqa: E402
 
 
 def timed(f, args, reps):
@@ -32,58 +31,6 @@ def timed(f, args, reps):
         jax.block_until_ready(f(*args))
         ts.append(time.perf_counter() - t0)
     return float(np.median(ts))
-
-
-def dense_of(kkt, ops, w, diag):
-    D, L, B, Gg = kkt._blocks(ops, w, diag)
-    K, b, G = kkt.K, kkt.b, kkt.G
-    n = K * b + G
-    M = jnp.zeros((n, n), D.dtype)
-    for k in range(K):
-        s = slice(k * b, (k + 1) * b)
-        M = M.at[s, s].set(D[k]).at[s, K * b:].set(B[k]).at[K * b:, s].set(B[k].T)
-        if k + 1 < K:
-            t = slice((k + 1) * b, (k + 2) * b)
-            M = M.at[t, s].set(L[k]).at[s, t].set(L[k].T)
-    return M.at[K * b:, K * b:].set(Gg)
-
-
-def solve_variant(kkt, fac, rhs, unroll=1, mulsum=False):
-    """BlockKKT.solve with its scans unrolled and/or its matvecs as multiply-and-sum."""
-    Ci, E, F, Cg = fac
-    K, b = kkt.K, kkt.b
-    mv = (lambda A, v: jnp.sum(A * v[None, :], -1)) if mulsum else (lambda A, v: A @ v)
-    mtv = (lambda A, v: jnp.sum(A * v[:, None], 0)) if mulsum else (lambda A, v: A.T @ v)
-    r = rhs[: K * b].reshape(K, b)
-    rg = rhs[K * b:]
-
-    def fwd(u_prev, blk):
-        Cik, Ek_prev, rk = blk
-        uk = mv(Cik, rk - mv(Ek_prev, u_prev))
-        return uk, uk
-
-    E_prev = jnp.concatenate([jnp.zeros_like(E[:1]), E[:-1]])
-    _, u = jax.lax.scan(fwd, jnp.zeros(b, rhs.dtype), (Ci, E_prev, r), unroll=unroll)
-    from solvers.kkt_block import _tri
-    ug = _tri(Cg, rg - jnp.einsum("kgb,kb->g", F, u))
-    xg = _tri(Cg, ug, trans=True)
-
-    def bwd(x_next, blk):
-        Cik, Ek, Fk, uk = blk
-        xk = mtv(Cik, uk - mtv(Ek, x_next) - mtv(Fk, xg))
-        return xk, xk
-
-    _, x = jax.lax.scan(bwd, jnp.zeros(b, rhs.dtype), (Ci, E, F, u), reverse=True, unroll=unroll)
-    return jnp.concatenate([x.reshape(-1), xg])
-
-
-class Variant(BlockKKT):
-    def __init__(self, base, kw):
-        self.__dict__.update(base.__dict__)
-        self.kw = kw
-
-    def solve(self, fac, rhs):
-        return solve_variant(self, fac, rhs, **self.kw)
 
 
 def main(argv=None):
@@ -100,6 +47,7 @@ def main(argv=None):
     av, l, u = sqp._qp_data(st.d, st.z, lo / s, hi / s)
     hq = st.d["h"] + 1e-4 * sqp._hdiag
     qp = sqp.qp
+    dense = DenseKKT(qp.P, qp.A)
     rho_v = qp._rho_vec(jnp.asarray(0.1), l, u)
     print(f"device {jax.devices()[0]}, n {sqp.sizes[0]}, m {sqp.m}, K {kkt.K}, b {kkt.b}, G {kkt.G}")
     rows = []
@@ -114,25 +62,18 @@ def main(argv=None):
         r = {}
         if "factor" in a.what:
             r["factor"] = timed(jax.vmap(lambda h, a_: kkt.factor(kkt.ops(h, a_), rho_v, 1e-6)), (hb, ab), a.reps)
-            r["dense chol"] = timed(jax.vmap(lambda h, a_: jnp.linalg.cholesky(dense_of(kkt, kkt.ops(h, a_), rho_v, 1e-6))),
-                                    (hb, ab), a.reps)
+            r["dense chol"] = timed(jax.vmap(lambda h, a_: dense.factor(dense.ops(h, a_), rho_v, 1e-6)), (hb, ab), a.reps)
         if "solve" in a.what:
             r["solve"] = timed(jax.vmap(kkt.solve), (fac, rhs), a.reps)
-            for name, kw in [("solve unroll", dict(unroll=True)), ("solve mulsum", dict(mulsum=True)),
-                             ("solve unroll+mulsum", dict(unroll=True, mulsum=True))]:
-                r[name] = timed(jax.vmap(lambda fc, x, kw=kw: solve_variant(kkt, fc, x, **kw)), (fac, rhs), a.reps)
             r["amv+armv"] = timed(jax.vmap(lambda o, x: kkt.armv(o, kkt.amv(o, x))), (ops_b, rhs), a.reps)
-            Minv = jax.jit(jax.vmap(lambda h, a_: jnp.linalg.inv(dense_of(kkt, kkt.ops(h, a_), rho_v, 1e-6))))(hb, ab)
+            eye = jnp.eye(sqp.sizes[0])
+            Minv = jax.jit(jax.vmap(lambda h, a_: dense.solve(dense.factor(dense.ops(h, a_), rho_v, 1e-6)[0], eye)))(hb, ab)
             r["dense inv matvec"] = timed(jax.vmap(lambda M, x: M @ x), (Minv, rhs), a.reps)
         if "admm" in a.what:
             z = jnp.zeros((L, sqp.m))
             c0 = (rhs, z, z, rhs, z)
             f = jax.vmap(lambda o, fc, c: qp._iterate(o, fc, st.d["g"], l, u, rho_v, c, 25, jnp.inf))
             r["admm x25"] = timed(f, (ops_b, fac, c0), a.reps)
-            for name, kw in [("admm x25 unroll+mulsum", dict(unroll=True, mulsum=True)), ("admm x25 mulsum", dict(mulsum=True))]:
-                vq = JaxQP(qp.P, qp.A, Variant(kkt, kw), **qp.o)
-                f = jax.vmap(lambda o, fc, c, vq=vq: vq._iterate(o, fc, st.d["g"], l, u, rho_v, c, 25, jnp.inf))
-                r[name] = timed(f, (ops_b, fac, c0), a.reps)
         if "qp" in a.what:
             g = jnp.broadcast_to(st.d["g"], (L, sqp.sizes[0]))
             solve = jax.vmap(lambda h, gg, a_: qp.solve(h, gg, a_, l, u))

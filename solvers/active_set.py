@@ -47,12 +47,12 @@ class ActiveSetPolish:
         lower = fin_l & (ax - l <= 1e-6 * scale) & (y < 1e-6) & ~upper
         return upper, lower
 
-    def __call__(self, h_data, g, a_data, l, u, working, floor=0.0, shift=None, rounds=None):
+    def __call__(self, h_data, g, a_data, l, u, working, floor=0.0, shift=None, max_rounds=None):
         """(d, y, working set) of the QP on the Hessian h_data, or None when it does not settle.
 
         shift=None: inertia control (the exact Hessian; δ ≥ floor from the ladder); a number: h_data
         is convex already and gets that δ, without a search (the convexified QP solved exactly).
-        rounds: at most this many working sets (default self.rounds)."""
+        max_rounds: at most this many working sets (default self.rounds)."""
         n, m = self.n, self.m
         A = self.a.view(a_data)
         fin_u, fin_l = np.isfinite(u), np.isfinite(l)
@@ -67,7 +67,7 @@ class ActiveSetPolish:
         a_data = np.asarray(a_data, float)
         block, worst = True, np.inf
         known = shift                         # a δ known to give this round's KKT matrix the right inertia
-        for rounds in range(self.rounds if rounds is None else rounds):
+        for rounds in range(self.rounds if max_rounds is None else max_rounds):
             w = np.flatnonzero(eq | upper | lower)
             sol = self._solve(h_data, a_data, w, g, np.where(eq | upper, u, l)[w], floor, rounds == 0, known)
             if sol is None:

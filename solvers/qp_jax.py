@@ -136,13 +136,13 @@ class JaxQP:
 
         return jax.lax.fori_loop(0, n_iter, one, c)
 
-    def _admm_factor(self, ops, rho, l, u):
-        """(factor, ok) of the ADMM system for ρ; with ``inverse``, the factor is M⁻¹ itself (one
-        matrix-vector product an iteration instead of the factor's sequential solve)."""
+    def _admm_factor(self, ops, rho_v, dtype):
+        """(factor, ok) of the ADMM system for ρ per row; with ``inverse``, the factor is M⁻¹ itself
+        (one matrix-vector product an iteration instead of the factor's sequential solve)."""
         k = self.kkt
-        fac, ok = k.factor(ops, self._rho_vec(rho, l, u), self.o["sigma"])
+        fac, ok = k.factor(ops, rho_v, self.o["sigma"])
         if self.o["inverse"]:
-            eye = jnp.eye(self.P.shape[0], dtype=l.dtype)
+            eye = jnp.eye(self.P.shape[0], dtype=dtype)
             fac = jax.vmap(lambda e: k.solve(fac, e), in_axes=1, out_axes=1)(eye)
         return fac, ok
 
@@ -172,7 +172,7 @@ class JaxQP:
         y = jnp.zeros(m, dt) if y0 is None else c_ * y0 / e_
         z = jnp.clip(k.amv(ops, x), l, u)
         rho0 = jnp.asarray(o["rho"], dt)
-        fac0 = jax.eval_shape(lambda: self._admm_factor(ops, rho0, l, u)[0])
+        fac0 = jax.eval_shape(lambda: self._admm_factor(ops, self._rho_vec(rho0, l, u), dt)[0])
         fac0 = jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), fac0)
         st = _State(x, z, y, jnp.zeros(n, dt), jnp.zeros(m, dt), rho0, fac0, jnp.zeros((), jnp.int32),
                     jnp.where(active, -1, INACCURATE).astype(jnp.int32))
@@ -180,8 +180,8 @@ class JaxQP:
 
         def body(st):
             fac, stale = st.fac
-            fac, ok = when(stale, lambda: self._admm_factor(ops, st.rho, l, u), (fac, jnp.ones((), bool)))
             rho_v = self._rho_vec(st.rho, l, u)
+            fac, ok = when(stale, lambda: self._admm_factor(ops, rho_v, dt), (fac, jnp.ones((), bool)))
             x, z, y, dx, dy = self._iterate(ops, fac, q, l, u, rho_v, (st.x, st.z, st.y, st.dx, st.dy),
                                             o["check"], penalty)
             it = st.it + o["check"]

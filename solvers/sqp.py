@@ -328,7 +328,7 @@ class SQP:
         if st.get("working") is not None:
             # on the step's own working set only: one that needs other rows rarely gave an accepted
             # correction (envelope: 2 of 45), at 2 ms a try on the friction planner's first plans
-            soc = self.polish(d["h"], d["g"], a_data, l - shift, u - shift, st["working"], rounds=1)
+            soc = self.polish(d["h"], d["g"], a_data, l - shift, u - shift, st["working"], max_rounds=1)
             x = None if soc is None else soc[0]
         else:
             soc = self.qp.solve(d["g"], l - shift, u - shift, x0=sol.x, y0=sol.y, accurate=True)
