@@ -77,6 +77,12 @@ class ScaledNLP:
         self._fix_scaling(z_ref, params)
         self.values_jit = jax.jit(self.values)
         self.derivatives_jit = jax.jit(self.derivatives)
+        sizes = dict(f=1, g=n, ce=self.m_eq, ci=self.m_in, je=self.je.nnz, ji=self.ji.nnz, h=self.h.nnz)
+        ends = np.cumsum(list(sizes.values()))
+        self._flat_slices = {k: slice(int(e - s), int(e)) for (k, s), e in zip(sizes.items(), ends)}
+        self._values_flat = jax.jit(lambda z, p: jnp.concatenate([jnp.ravel(v) for v in self.values(z, p)]))
+        self._derivatives_flat = jax.jit(lambda z, le, li, p: jnp.concatenate(
+            [jnp.ravel(v) for v in self.derivatives(z, le, li, p).values()]))
 
     # --- scaled functions -------------------------------------------------------------------
     def _fs(self, z, params):
@@ -130,6 +136,22 @@ class ScaledNLP:
         grad_l = jax.grad(lambda v: self._lagrangian(v, le * self.eq_scale, li * self.in_scale, params,
                                                      self.obj_scale))
         return dict(f=f, g=g, ce=ce, ci=ci, je=je, ji=ji, h=self._h_col(grad_l, z))
+
+    def values_np(self, z, params):
+        """`values` as NumPy (f, ce, ci), from one jitted call with one output (each output of a
+        jitted call costs its own transfer: a few µs, of a call of a few hundred)."""
+        flat = np.asarray(self._values_flat(z, params))
+        return flat[0], flat[1:1 + self.m_eq], flat[1 + self.m_eq:]
+
+    def derivatives_np(self, z, le, li, params):
+        """`derivatives` as a dict of NumPy arrays (read-only views of one jitted call's one output);
+        None where any is not finite."""
+        flat = np.asarray(self._derivatives_flat(z, le, li, params))
+        if not np.all(np.isfinite(flat)):
+            return None
+        d = {k: flat[s] for k, s in self._flat_slices.items()}
+        d["f"] = d["f"].reshape(())
+        return d
 
     def derivatives_dense(self, z, le, li, params):
         """As `derivatives`, by dense Jacobians and Hessian (a reference for the colourings)."""

@@ -52,8 +52,6 @@ class SQP:
             self.convex = Ladder()
             self.polish = ActiveSetPolish(nlp.h.rows, nlp.h.cols, self.qp.A, n, me + mi + nb, me)
         self._diag = np.flatnonzero(nlp.h.rows == nlp.h.cols)
-        self._derivs = nlp.derivatives_jit
-        self._values = nlp.values_jit
         eq_scale, in_scale = np.asarray(nlp.eq_scale), np.asarray(nlp.in_scale)
         self._unscale = (eq_scale, in_scale)
 
@@ -117,8 +115,7 @@ class SQP:
 
     def _derivatives(self, z, le, li):
         """The derivatives at z with multipliers (le, li) as NumPy arrays; None where any is not finite."""
-        d = {k: np.asarray(v) for k, v in self._derivs(z, le, li, self.params).items()}
-        return d if all(np.all(np.isfinite(v)) for v in d.values()) else None
+        return self.nlp.derivatives_np(z, le, li, self.params)
 
     def _evaluate(self, st, d=None):
         """Derivatives (d, when they are known already) and measures at st["z"]; False (st untouched)
@@ -213,7 +210,7 @@ class SQP:
 
     def _merit(self, z, nu):
         """(l1 merit, ce, ci) at z; the merit is +inf where a value is not finite."""
-        f, ce, ci = (np.asarray(v) for v in self._values(z, self.params))
+        f, ce, ci = self.nlp.values_np(z, self.params)
         phi = float(f) + nu * self.l1(ce, ci)
         return (phi if np.isfinite(phi) else np.inf), ce, ci
 
