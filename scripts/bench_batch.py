@@ -5,7 +5,8 @@
 
 The batch is `jaxto.sweep.Sweep`: vmapped L tasks at a time (--lanes; default 1 on CPU, 256 on GPU).
 Times: the cold compile of the batch (AOT) and of one jitted solve; the warm batch; K warm
-jitted solves one by one (the jax back-end), K warm solves by the osqp back-end (Python loop,
+jitted solves one by one (the jax back-end; both as `jax.jit(solve)` and vmapped over one task,
+and the faster is the baseline of `throughput_vs_jax`), K warm solves by the osqp back-end (Python loop,
 its JAX derivatives on the CPU device also on a GPU machine: on the H100 machine 46 ms a task
 against 82 ms with them on the GPU), and, with --ipopt, K CasADi + IPOPT solves (expand=True; graph building not counted).  The
 one-by-one figures are extrapolated to n tasks.  Checks that every batch member converged and
@@ -25,6 +26,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 sys.path.insert(0, str(Path(__file__).parent.parent))
 
 import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
@@ -83,6 +85,16 @@ def main(argv=None):
     for q in tasks:
         jax.block_until_ready(single(q))
     out["jax_one_by_one_s"] = (time.perf_counter() - t0) * a.n / k
+    # the same solve vmapped over one task: on a GPU XLA compiles a batch of one differently (on the
+    # H200 one QP took 0.95 s this way against 0.54 s a member at 16 lanes), so the faster of the two
+    # is the one-by-one baseline
+    one = jax.jit(jax.vmap(jp.solve)).lower(jax.tree.map(lambda x: x[None], params)).compile()
+    stacked = [jax.tree.map(lambda x: jnp.asarray(x)[None], q) for q in tasks]
+    jax.block_until_ready(one(stacked[0]))
+    t0 = time.perf_counter()
+    for q in stacked:
+        jax.block_until_ready(one(q))
+    out["jax_one_by_one_vmap1_s"] = (time.perf_counter() - t0) * a.n / k
 
     cpu = jax.devices("cpu")[0]        # the osqp back-end's derivatives on the CPU, where its users run them
     with jax.default_device(cpu):
@@ -107,9 +119,12 @@ def main(argv=None):
             peer.solve()
             total += time.perf_counter() - t0
         out["ipopt_one_by_one_s"] = total * a.n / k
-    for name in ("jax", "osqp", "ipopt"):
-        if f"{name}_one_by_one_s" in out:
-            out[f"throughput_vs_{name}"] = out[f"{name}_one_by_one_s"] / out["batch_s"]
+    out["jax_one_by_one_best_s"] = min(out["jax_one_by_one_s"], out["jax_one_by_one_vmap1_s"])
+    baselines = {"jax": out["jax_one_by_one_best_s"], "osqp": out["osqp_one_by_one_s"],
+                 "ipopt": out.get("ipopt_one_by_one_s")}
+    for name, base in baselines.items():
+        if base is not None:
+            out[f"throughput_vs_{name}"] = base / out["batch_s"]
     if a.json:
         print(json.dumps(out))
     else:

@@ -30,7 +30,7 @@ CONVERGED, NLP_INFEASIBLE, MAX_ITERATIONS, FAILED = (STATUSES.index(s) for s in 
 DEFAULTS = dict(max_iterations=200, feasibility_tol=1e-8, stationarity_tol=1e-6, complementarity_tol=1e-6,
                 armijo=1e-4, max_backtracks=12, nu_max=1e8, stall_iterations=6,
                 qp_eps=1e-5, qp_max_iter=1000, qp_scaling=10,
-                qp_inverse=False)    # ADMM by an explicit M⁻¹: one product an iteration (for GPUs; see qp_jax)
+                qp_inverse=None)     # ADMM by an explicit M⁻¹ (see qp_jax); None: on a GPU, not on the CPU
 
 
 class State(NamedTuple):
@@ -86,9 +86,13 @@ class JaxSQP:
         self.A = COO(np.concatenate([nlp.je.rows, me + nlp.ji.rows, me + mi + np.arange(nb)]),
                      np.concatenate([nlp.je.cols, nlp.ji.cols, self.bounded]), (self.m, n))
         self.kkt = BlockKKT(self.H, self.A, *blocks) if blocks else DenseKKT(self.H, self.A)
+        # one product an ADMM iteration instead of the factor's 62 sequential block steps: on an H200
+        # 1024 tasks 41.9 → 37.1 s and one solve 2.1 → 1.0 s; 3× slower on a CPU
+        inverse = self.o["qp_inverse"]
+        self.inverse = bool(jax.default_backend() != "cpu" if inverse is None else inverse)
         self.qp = JaxQP(self.H, self.A, self.kkt, eps_abs=self.o["qp_eps"], eps_rel=self.o["qp_eps"],
                         eps_pinf=1e-5, eps_dinf=1e-5, max_iter=self.o["qp_max_iter"], polish=False,
-                        scaling=self.o["qp_scaling"], inverse=bool(self.o["qp_inverse"]))
+                        scaling=self.o["qp_scaling"], inverse=self.inverse)
         self.exact = ExactStep(self.kkt, np.arange(self.m) < me)
         self._hdiag = jnp.asarray(nlp.h.rows == nlp.h.cols, dtype=float)
 
