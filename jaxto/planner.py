@@ -54,7 +54,7 @@ class Planner:
             self.nlp = self.tr.scaled_nlp(p, guess)
             # compiled now: a solve whose full steps are all taken never calls it, and a first
             # backtracking mid-run (a re-plan) would pay its compilation
-            self.nlp.values_jit(np.asarray(guess) / np.asarray(self.nlp.s), p)
+            self.nlp.values_np(np.asarray(guess) / np.asarray(self.nlp.s), p)
 
     @classmethod
     def from_scenario(cls, source, options=None):

@@ -75,7 +75,6 @@ class ScaledNLP:
         self._ji_col = JacobianColoring(self.ji.rows, self.ji.cols, self.ji.shape)
         self._h_col = HessianColoring(self.h.rows, self.h.cols, n)
         self._fix_scaling(z_ref, params)
-        self.values_jit = jax.jit(self.values)
         self.derivatives_jit = jax.jit(self.derivatives)
         sizes = dict(f=1, g=n, ce=self.m_eq, ci=self.m_in, je=self.je.nnz, ji=self.ji.nnz, h=self.h.nnz)
         ends = np.cumsum(list(sizes.values()))

@@ -87,3 +87,20 @@ def test_a_hot_started_solve_reaches_the_same_optimum_without_osqp_on_its_first_
     wrong = (np.ones(3, bool), np.zeros(3, bool))
     st = planner._sqp.init(np.asarray(hot.x), {"exact": wrong, "convex": wrong})
     assert st["working"] is None and st["hot_start"] is None
+
+
+def test_the_merit_of_a_shorter_step_is_compiled_with_the_planner(caplog):
+    """A solve whose full steps are all taken never evaluates the values alone; the first one that
+    backtracks (a re-plan, mid-pipeline) must not pay their compilation."""
+    import logging
+
+    import jax
+    planner, params = Planner.from_scenario("halt")
+    lo, hi, guess = planner._start(params)
+    z = np.asarray(guess) / np.asarray(planner.nlp.s)
+    with jax.log_compiles(), caplog.at_level(logging.DEBUG):
+        f, ce, ci = planner.nlp.values_np(z, params)
+        f2, _, _ = planner.nlp.values_np(z, params)
+    assert np.isfinite(f) and f == f2 and ce.shape == (planner.nlp.m_eq,) and ci.shape == (planner.nlp.m_in,)
+    compiled = [r.getMessage() for r in caplog.records if "ompil" in r.getMessage()]
+    assert not compiled, compiled
