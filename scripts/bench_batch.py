@@ -1,6 +1,7 @@
 """A batch of `halt` tasks over ẏ_0 (one jitted call) against the same tasks solved one by one, in one run.
 
     python scripts/bench_batch.py [--n 32] [--one-by-one K] [--lo 0.45] [--hi 0.85] [--lanes L] [--ipopt] [--json]
+                                  [--rounds R]               # R interleaved rounds of batch and one-by-one timings
                                   [--set KEY=VALUE ...]      # planner options, e.g. qp_inverse=0 qp_max_iter=500
 
 The batch is `jaxto.sweep.Sweep`: vmapped L tasks at a time (--lanes; default 1 on CPU, 256 on GPU).
@@ -54,6 +55,7 @@ def main(argv=None):
     ap.add_argument("--lo", type=float, default=0.45)
     ap.add_argument("--hi", type=float, default=0.85)
     ap.add_argument("--ipopt", action="store_true")
+    ap.add_argument("--rounds", type=int, default=1, help="batch and one-by-one timings, interleaved (medians)")
     ap.add_argument("--lanes", type=int, default=None, help="Sweep lanes (default: 1 on CPU, 256 on GPU; 0: all)")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="planner options (solvers.sqp_jax.DEFAULTS)")
     ap.add_argument("--json", action="store_true")
@@ -71,30 +73,33 @@ def main(argv=None):
     out["lanes"] = sweep.lanes
     out["compile_batch_s"] = sweep.compile(a.n)
     sweep(values)                                            # first execution (allocations)
-    sol, out["batch_s"] = sweep(values)
-    status = sol.status_names
-    out["batch_converged"] = sum(s == "converged" for s in status)
-
     single = jax.jit(jp.solve)
     t0 = time.perf_counter()
     single = single.lower(params).compile()
     out["compile_single_s"] = time.perf_counter() - t0
-    tasks = [scenario.set_path(params, KEY, float(values[i])) for i in pick]
-    jax.block_until_ready(single(tasks[0]))
-    t0 = time.perf_counter()
-    for q in tasks:
-        jax.block_until_ready(single(q))
-    out["jax_one_by_one_s"] = (time.perf_counter() - t0) * a.n / k
     # the same solve vmapped over one task: on a GPU XLA compiles a batch of one differently (on the
     # H200 one QP took 0.95 s this way against 0.54 s a member at 16 lanes), so the faster of the two
     # is the one-by-one baseline
     one = jax.jit(jax.vmap(jp.solve)).lower(jax.tree.map(lambda x: x[None], params)).compile()
+    tasks = [scenario.set_path(params, KEY, float(values[i])) for i in pick]
     stacked = [jax.tree.map(lambda x: jnp.asarray(x)[None], q) for q in tasks]
-    jax.block_until_ready(one(stacked[0]))
-    t0 = time.perf_counter()
-    for q in stacked:
-        jax.block_until_ready(one(q))
-    out["jax_one_by_one_vmap1_s"] = (time.perf_counter() - t0) * a.n / k
+    jax.block_until_ready((single(tasks[0]), one(stacked[0])))
+
+    def one_by_one(fn, qs):
+        t0 = time.perf_counter()
+        for q in qs:
+            jax.block_until_ready(fn(q))
+        return (time.perf_counter() - t0) * a.n / k
+
+    times = {"batch": [], "single": [], "vmap1": []}
+    for _ in range(a.rounds):                # interleaved, so that the machine's drift reaches all alike
+        sol, t = sweep(values)
+        times["batch"].append(t)
+        times["single"].append(one_by_one(single, tasks))
+        times["vmap1"].append(one_by_one(one, stacked))
+    med = {key: float(np.median(v)) for key, v in times.items()}
+    out["batch_s"], out["jax_one_by_one_s"], out["jax_one_by_one_vmap1_s"] = med["batch"], med["single"], med["vmap1"]
+    out["batch_converged"] = sum(s == "converged" for s in sol.status_names)
 
     cpu = jax.devices("cpu")[0]        # the osqp back-end's derivatives on the CPU, where its users run them
     with jax.default_device(cpu):
