@@ -81,8 +81,8 @@ def spmd(batched, m: Mesh):
     """`batched` (a function of arrays with a leading batch axis) run on each device's slice of it.
 
     No collectives inside, so no replication check (check_vma would reject the solvers' scans,
-    whose carries start from constants).  On one device, `batched` itself: the shard_map cost a
-    CPU batch of 16 `halt` tasks 6 % (1.37 against 1.29 s, interleaved in one process)."""
+    whose carries start from constants).  On one device, `batched` itself (no partitioning to do;
+    a CPU batch of 16 `halt` tasks with the shard_map took 0–6 % longer, interleaved in one process)."""
     if m.devices.size == 1:
         return batched
     return jax.shard_map(batched, mesh=m, in_specs=PartitionSpec(AXIS), out_specs=PartitionSpec(AXIS),

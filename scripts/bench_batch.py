@@ -67,7 +67,7 @@ def main(argv=None):
     out = Progress(device=str(jax.devices()[0]), device_kind=jax.devices()[0].device_kind, n=a.n,
                    one_by_one_sample=k, options=a.set)
 
-    options = {k: float(v) if "." in v or "e" in v else int(v) for k, v in (o.split("=") for o in a.set)}
+    options = {key: float(v) if "." in v or "e" in v else int(v) for key, v in (o.split("=") for o in a.set)}
     jp = JitPlanner(structure, params, options)
     sweep = Sweep(jp, params, KEY, lanes=a.lanes)
     out["lanes"] = sweep.lanes

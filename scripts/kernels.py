@@ -50,18 +50,17 @@ def main(argv=None):
     dense = DenseKKT(qp.P, qp.A)
     rho_v = qp._rho_vec(jnp.asarray(0.1), l, u)
     print(f"device {jax.devices()[0]}, n {sqp.sizes[0]}, m {sqp.m}, K {kkt.K}, b {kkt.b}, G {kkt.G}")
-    rows = []
     for L in a.lanes:
         key = jax.random.PRNGKey(L)
         rhs = jax.random.normal(key, (L, sqp.sizes[0]))
         hb = jnp.broadcast_to(hq, (L,) + hq.shape) * (1 + 1e-3 * jax.random.uniform(key, (L, 1)))
         ab = jnp.broadcast_to(av, (L,) + av.shape)
-        fac_of = jax.jit(jax.vmap(lambda h, a_: kkt.factor(kkt.ops(h, a_), rho_v, 1e-6)[0]))
-        fac = fac_of(hb, ab)
+        factor = jax.vmap(lambda h, a_: kkt.factor(kkt.ops(h, a_), rho_v, 1e-6))
+        fac = jax.jit(factor)(hb, ab)[0]
         ops_b = jax.jit(jax.vmap(kkt.ops))(hb, ab)
         r = {}
         if "factor" in a.what:
-            r["factor"] = timed(jax.vmap(lambda h, a_: kkt.factor(kkt.ops(h, a_), rho_v, 1e-6)), (hb, ab), a.reps)
+            r["factor"] = timed(factor, (hb, ab), a.reps)
             r["dense chol"] = timed(jax.vmap(lambda h, a_: dense.factor(dense.ops(h, a_), rho_v, 1e-6)), (hb, ab), a.reps)
         if "solve" in a.what:
             r["solve"] = timed(jax.vmap(kkt.solve), (fac, rhs), a.reps)
@@ -81,7 +80,6 @@ def main(argv=None):
             r["qp solve"] = timed(solve, (hb, g, ab), max(3, a.reps // 5))
             print(f"lanes {L}: qp iterations {np.asarray(out.iterations)[:4]}, status {np.asarray(out.status)[:4]}")
         for k, v in r.items():
-            rows.append((L, k, v))
             print(f"lanes {L:>5}  {k:<20} {v * 1e3:10.3f} ms", flush=True)
     return 0
 

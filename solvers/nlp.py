@@ -80,8 +80,7 @@ class ScaledNLP:
         ends = np.cumsum(list(sizes.values()))
         self._flat_slices = {k: slice(int(e - s), int(e)) for (k, s), e in zip(sizes.items(), ends)}
         self._values_flat = jax.jit(lambda z, p: jnp.concatenate([jnp.ravel(v) for v in self.values(z, p)]))
-        self._derivatives_flat = jax.jit(lambda z, le, li, p: jnp.concatenate(
-            [jnp.ravel(v) for v in self.derivatives(z, le, li, p).values()]))
+        self._derivatives_flat = jax.jit(self._derivatives_concatenated)
 
     # --- scaled functions -------------------------------------------------------------------
     def _fs(self, z, params):
@@ -135,6 +134,10 @@ class ScaledNLP:
         grad_l = jax.grad(lambda v: self._lagrangian(v, le * self.eq_scale, li * self.in_scale, params,
                                                      self.obj_scale))
         return dict(f=f, g=g, ce=ce, ci=ci, je=je, ji=ji, h=self._h_col(grad_l, z))
+
+    def _derivatives_concatenated(self, z, le, li, params):
+        d = self.derivatives(z, le, li, params)
+        return jnp.concatenate([jnp.ravel(d[k]) for k in self._flat_slices])   # the order derivatives_np splits in
 
     def values_np(self, z, params):
         """`values` as NumPy (f, ce, ci), from one jitted call with one output (each output of a

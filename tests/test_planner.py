@@ -96,8 +96,7 @@ def test_the_merit_of_a_shorter_step_is_compiled_with_the_planner(caplog):
 
     import jax
     planner, params = Planner.from_scenario("halt")
-    lo, hi, guess = planner._start(params)
-    z = np.asarray(guess) / np.asarray(planner.nlp.s)
+    z = np.asarray(planner._start(params)[2]) / np.asarray(planner.nlp.s)
     with jax.log_compiles(), caplog.at_level(logging.DEBUG):
         f, ce, ci = planner.nlp.values_np(z, params)
         f2, _, _ = planner.nlp.values_np(z, params)
