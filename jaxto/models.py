@@ -10,8 +10,12 @@ MU_CONTACT = 0.5        # friction pyramid coefficient at the contact
 
 def contact_normal(params):
     """Unit vector opposite the object's initial velocity: the direction the end-effector pushes."""
-    v = params["initial"]["velocity"]
-    return -v / jnp.linalg.norm(v)
+    return direction_against(params["initial"]["velocity"])
+
+
+def direction_against(v):
+    """−v/|v| for a JAX or a NumPy vector, in the same kind (a Plan is built in NumPy)."""
+    return -v / (v @ v) ** 0.5
 
 
 def tangents(n):

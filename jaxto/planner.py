@@ -8,6 +8,7 @@ from __future__ import annotations
 import time
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 import solvers
@@ -43,7 +44,8 @@ class Planner:
         p = reference_params
         self.jit = None
         self._sqp = None                      # the last solve's SQP, whose QP set-ups the next one reuses
-        self._start = jax.jit(lambda q: (*self.tr.bounds(q), self.tr.initial_guess(q)))
+        # bounds and guess from one jitted call with one output: each output of a call costs a transfer
+        self._start_flat = jax.jit(lambda q: jnp.concatenate([*self.tr.bounds(q), self.tr.initial_guess(q)]))
         if self.qp == "jax":
             from .jit_planner import JitPlanner
             self.jit = JitPlanner(structure, p, self.options)
@@ -55,6 +57,10 @@ class Planner:
             # compiled now: a solve whose full steps are all taken never calls it, and a first
             # backtracking mid-run (a re-plan) would pay its compilation
             self.nlp.values_np(np.asarray(guess) / np.asarray(self.nlp.s), p)
+
+    def _start(self, params):
+        """(lower, upper, default guess) of a task as NumPy arrays."""
+        return np.split(np.asarray(self._start_flat(params)), 3)
 
     @classmethod
     def from_scenario(cls, source, options=None):
@@ -98,8 +104,8 @@ def to_plan(structure: Structure, tr: Transcription, res, params) -> Plan:
     return Plan(structure=s, status=res.status, objective=res.objective, iterations=res.iterations,
                 time=t, traj={k: v for k, v in z.items() if k not in ("dt", "alpha", "beta", "s")}, dt=z["dt"],
                 alpha={st: float(a) for st, a in zip(s.stages, z["alpha"])},
-                normal=np.asarray(models.contact_normal(params)), normals=_normals(tr, res, params),
-                mass=float(params["object"]["mass"]),
+                normal=models.direction_against(np.asarray(params["initial"]["velocity"], float)),
+                normals=_normals(tr, res, params), mass=float(np.asarray(params["object"]["mass"])),
                 constraint_violation=res.constraint_violation, kkt_residual=res.kkt_residual,
                 x=np.asarray(res.x), info=dict(res.info))
 

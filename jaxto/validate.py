@@ -228,7 +228,9 @@ def check_params(params, structure) -> None:
             if x.shape != want:
                 fail(key, f"expected shape {want}", x.shape)
             flat = x.reshape(-1)
-            for i, a in enumerate(flat):
+            ok = np.isfinite(flat)
+            ok &= flat > 0 if rule == "positive" else (flat >= 0 if rule == "nonneg" else True)
+            for i, a in enumerate(() if ok.all() else flat):    # the message names the first bad element
                 at = key if shape == "scalar" else (f"{key} (stage {stages[i]})" if shape == "desired"
                                                      else f"{key}.{i}")
                 if not math.isfinite(a):

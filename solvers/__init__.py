@@ -71,8 +71,7 @@ def run(sqp: SQP, x0, hot_start=None) -> Result:
     Result.hot_start of a neighbouring solve on the same NLP (see SQP.init)."""
     st = sqp.run(x0, hot_start)
     nlp = sqp.nlp
-    s = np.asarray(nlp.s)
-    es, is_ = (np.asarray(nlp.eq_scale), np.asarray(nlp.in_scale))
+    s, es, is_ = nlp.s_np, nlp.eq_scale_np, nlp.in_scale_np
     mult = {"eq": st["le"] * es / nlp.obj_scale, "ineq": st["li"] * is_ / nlp.obj_scale,
             "bounds": _scatter(st["lb"], sqp.bounded, nlp.n) / s / nlp.obj_scale}
     info = {"penalty": st["nu"]}

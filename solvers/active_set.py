@@ -122,7 +122,17 @@ class ActiveSetPolish:
         self._indptr = np.searchsorted(uniq // (n + m), np.arange(n + m + 1)).astype(np.int32)
         zero = np.zeros(len(self._indices))
         self._upper = sp.csc_matrix((zero, self._indices, self._indptr), shape=(n + m, n + m))
-        self._lower = sp.csr_matrix((zero, self._indices, self._indptr), shape=(n + m, n + m))   # its transpose
+        col = np.repeat(np.arange(n + m), np.diff(self._indptr))
+        # the whole symmetric matrix as CSR on its own fixed pattern, filled from the upper triangle's
+        # data by one gather: one matrix-vector product per refinement step instead of two
+        off = self._indices != col
+        r_full = np.concatenate([self._indices, col[off]])
+        c_full = np.concatenate([col, self._indices[off]])
+        src = np.concatenate([np.arange(len(col)), np.flatnonzero(off)])
+        order = np.lexsort((c_full, r_full))
+        self._full_src = src[order]
+        self._full = sp.csr_matrix((zero[self._full_src], c_full[order], np.searchsorted(r_full[order], np.arange(n + m + 1))),
+                                   shape=(n + m, n + m))
 
     def _solve(self, h_data, a_data, w, g, b, floor=0.0, shrink=True, shift=None):
         """(d, y_W) of the KKT system on the working set w (its rows of b), on the fixed pattern; δ from
@@ -152,12 +162,12 @@ class ActiveSetPolish:
                 shift, fac, upper = self.ladder.search(build, n, floor, shrink)
             except FloatingPointError:
                 return None
-        # the unregularised KKT operator (rows outside w keep their −1): U + Uᵀ − diag(U) + εI_w
-        self._lower.data = upper.data
-        diag = -upper.diagonal() + np.concatenate([np.zeros(n), np.where(inw, EPS_REG, 0.0)])
+        # the unregularised KKT operator (rows outside w keep their −1): the matrix + εI_w
+        self._full.data = upper.data[self._full_src]
+        eps_w = np.concatenate([np.zeros(n), np.where(inw, EPS_REG, 0.0)])
 
         def kkt(v):
-            return upper @ v + self._lower @ v + diag * v
+            return self._full @ v + eps_w * v
 
         rhs = np.zeros(size)
         rhs[:n] = -g

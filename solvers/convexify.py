@@ -11,17 +11,34 @@ from __future__ import annotations
 import numpy as np
 import qdldl
 
+from . import ldl
+
 DELTA_MIN, DELTA_FIRST, DELTA_MAX = 1e-8, 1e-4, 1e10
 
 
 class Factor:
-    """LDLᵀ of symmetric matrices of one fixed sparsity pattern (given by their upper triangle)."""
+    """LDLᵀ of symmetric matrices of one fixed sparsity pattern (given by their upper triangle): by
+    QDLDL's C routines on a fixed ordering (`ldl.Pattern`), or by `qdldl.Solver` where those are
+    unavailable or the pattern is not the one seen first."""
 
     def __init__(self):
         self._solver = None
+        self._pattern = None                 # the ldl.Pattern of the first pattern seen; False: unavailable
+
+    def _ldl(self, upper_csc):
+        if self._pattern is None:
+            self._pattern = ldl.Pattern.load(upper_csc) or False
+            self._indices, self._indptr = upper_csc.indices, upper_csc.indptr
+        same = lambda a, b: a is b or np.array_equal(a, b)    # noqa: E731
+        if self._pattern and same(upper_csc.indices, self._indices) and same(upper_csc.indptr, self._indptr):
+            return self._pattern
+        return None
 
     def factorise(self, upper_csc):
-        """The qdldl solver of this matrix (its numeric factorisation only); None on breakdown."""
+        """A factorisation of this matrix (an object with ``solve(b)``); None on breakdown."""
+        pattern = self._ldl(upper_csc)
+        if pattern is not None:
+            return pattern if pattern.factorise(upper_csc) >= 0 else None
         try:
             if self._solver is None:
                 self._solver = qdldl.Solver(upper_csc, upper=True)
@@ -32,7 +49,11 @@ class Factor:
         return self._solver
 
     def positive_pivots(self, upper_csc):
-        """(number of positive pivots, the qdldl solver) of this matrix; (−1, None) on breakdown."""
+        """(number of positive pivots, the factorisation) of this matrix; (−1, None) on breakdown."""
+        pattern = self._ldl(upper_csc)
+        if pattern is not None:
+            pos = pattern.factorise(upper_csc)
+            return (pos, pattern) if pos >= 0 else (-1, None)
         solver = self.factorise(upper_csc)
         if solver is None:
             return -1, None

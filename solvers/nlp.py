@@ -75,6 +75,8 @@ class ScaledNLP:
         self._ji_col = JacobianColoring(self.ji.rows, self.ji.cols, self.ji.shape)
         self._h_col = HessianColoring(self.h.rows, self.h.cols, n)
         self._fix_scaling(z_ref, params)
+        # NumPy copies for the osqp back-end's host loop (each conversion of a JAX array costs µs)
+        self.s_np, self.eq_scale_np, self.in_scale_np = (np.asarray(a) for a in (self.s, self.eq_scale, self.in_scale))
         self.derivatives_jit = jax.jit(self.derivatives)
         sizes = dict(f=1, g=n, ce=self.m_eq, ci=self.m_in, je=self.je.nnz, ji=self.ji.nnz, h=self.h.nnz)
         ends = np.cumsum(list(sizes.values()))

@@ -31,7 +31,7 @@ class SQP:
         takes over (set up once per structure); its run's state does not carry over."""
         self.o = {**DEFAULTS, **(options or {})}
         self.nlp, self.params = nlp, params
-        self._s = s = np.asarray(nlp.s)
+        self._s = s = nlp.s_np
         self.lo, self.hi = np.asarray(lower) / s, np.asarray(upper) / s
         self.bounded = np.flatnonzero(np.isfinite(self.lo) | np.isfinite(self.hi))
         n, me, mi, nb = nlp.n, nlp.m_eq, nlp.m_in, len(self.bounded)
@@ -52,8 +52,7 @@ class SQP:
             self.convex = Ladder()
             self.polish = ActiveSetPolish(nlp.h.rows, nlp.h.cols, self.qp.A, n, me + mi + nb, me)
         self._diag = np.flatnonzero(nlp.h.rows == nlp.h.cols)
-        eq_scale, in_scale = np.asarray(nlp.eq_scale), np.asarray(nlp.in_scale)
-        self._unscale = (eq_scale, in_scale)
+        self._unscale = (nlp.eq_scale_np, nlp.in_scale_np)
 
     # --- measures -------------------------------------------------------------------------
     def violation(self, ce, ci, z=None):
