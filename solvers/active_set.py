@@ -17,7 +17,11 @@ import scipy.sparse as sp
 
 from .convexify import Ladder
 
-EPS_REG = 1e-10
+# −ε on the working set's rows (dependent rows stay factorisable; iterative refinement then
+# solves the unregularised system).  Not smaller: at 1e-10 the −ε of a dependent row was absorbed
+# by terms a²/δ of 1e6 and more and cancelled exactly, a zero pivot that cost a factorisation at a
+# larger δ (halt: 13 breakdowns in 6 solves, 5 at 1e-8, the same iterates and optima)
+EPS_REG = 1e-8
 
 
 class ActiveSetPolish:
