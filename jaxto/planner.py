@@ -62,6 +62,17 @@ class Planner:
         """(lower, upper, default guess) of a task as NumPy arrays."""
         return np.split(np.asarray(self._start_flat(params)), 3)
 
+    @property
+    def hot(self):
+        """The hot start of the next solve from the default guess (the last converged such solve's
+        working sets; None: OSQP's guess).  Assignable: a caller may save one and start later solves
+        from it again (`jaxto.experiment` starts every run from its warm-up's)."""
+        return self._hot
+
+    @hot.setter
+    def hot(self, value):
+        self._hot = value
+
     @classmethod
     def from_scenario(cls, source, options=None):
         structure, params = scenario.load(source)

@@ -105,6 +105,16 @@ class Planning:
         before = structure.segment_phase[: int(np.argmax(structure.knot_mode == CONTACT))]
         self._contact_time = jax.jit(lambda q: jnp.sum(tr.unpack(tr.initial_guess(q))["dt"][before]))
 
+    @property
+    def hot(self):
+        """The osqp planner's `Planner.hot` (None for qp="jax", which has no hot start); assignable."""
+        return None if self.batched else self.planner.hot
+
+    @hot.setter
+    def hot(self, value):
+        if not self.batched:
+            self.planner.hot = value
+
     def guess_contact_time(self, params):
         """When the default guess of a task makes contact (s): the first plan's expected time to contact."""
         return float(self._contact_time(params))

@@ -108,3 +108,16 @@ def test_a_replan_starts_from_the_moving_end_effector(halt):
     assert plan.status == "converged" and nominal.status == "converged"
     np.testing.assert_allclose(plan.traj["cd"][0], [0.0, -0.3, 0.0], atol=1e-8)
     assert abs(plan.impulse - 20.0 * 0.65) < 1e-6        # the contact still takes all the object's momentum
+
+
+def test_every_run_starts_from_the_warm_up_not_from_the_run_before():
+    """Runs are independent: a run's first plan is hot-started by the warm-up's solve, whatever ran
+    before it (else a run after another speed started from that run's last re-plan, near contact)."""
+    from jaxto.experiment import Experiment
+    exp = Experiment("halt", engine="c")
+    first, _ = exp.run(0.88)
+    exp.run(0.66, replan=20.0)
+    again, _ = exp.run(0.88)
+    assert first["plan_status"] == again["plan_status"] == "converged"
+    for key in ("estimated_velocity", "planned_peak_force", "peak_force"):
+        assert again[key] == first[key], key           # the same first plan to the last bit
