@@ -114,8 +114,7 @@ class Experiment:
         t0 = time.perf_counter()
         t = np.arange(1, 21) * 0.01
         estimation.fit(t, np.outer(t, self.params["initial"]["velocity"]))
-        self.planning.solve([self.params] * batch, [None] * batch, [True] * batch)
-        self.warm_hot = self.planning.hot        # every run's first plan starts from it, as a fresh pipeline's would
+        self.planning.warm_up(self.params, batch)      # every run's first plan starts from its hot start
         self.log(f"compiled the estimator and the planner for {batch} task(s) in {time.perf_counter() - t0:.1f} s")
 
     def pipeline(self, engine=None) -> Pipeline:
@@ -133,9 +132,6 @@ class Experiment:
     def run(self, speed, noise=estimation.NOISE, replan=0.0, seed=0) -> tuple[dict, dict]:
         """(the JSON summary, the curves) of one run: the impact-aware pipeline and the compliance baseline."""
         check([speed], noise, replan)
-        # not from the last run's last re-plan (a task near contact, far from this one's first): at 0.88 m/s
-        # after a 0.66 m/s run that made the first plan 26.5 ms instead of 11 ms
-        self.planning.hot = self.warm_hot
         out = self.pipeline().run([Member("aware", 0.0, replan > 0), Member("compliance")], speed, noise, replan, seed,
                                   self.log)
         m = self.evaluate(out)

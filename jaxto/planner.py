@@ -56,7 +56,7 @@ class Planner:
             self.nlp = self.tr.scaled_nlp(p, guess)
             # compiled now: a solve whose full steps are all taken never calls it, and a first
             # backtracking mid-run (a re-plan) would pay its compilation
-            self.nlp.values_np(np.asarray(guess) / np.asarray(self.nlp.s), p)
+            self.nlp.values_np(guess / self.nlp.s_np, p)
 
     def _start(self, params):
         """(lower, upper, default guess) of a task as NumPy arrays."""
@@ -66,7 +66,7 @@ class Planner:
     def hot(self):
         """The hot start of the next solve from the default guess (the last converged such solve's
         working sets; None: OSQP's guess).  Assignable: a caller may save one and start later solves
-        from it again (`jaxto.experiment` starts every run from its warm-up's)."""
+        from it again (`jaxto.replanning.Planning.restart`)."""
         return self._hot
 
     @hot.setter

@@ -88,6 +88,7 @@ class Planning:
         structure = scenario.with_friction(structure)       # the fitted μ_r is planned for
         self.structure, self.qp = structure, qp
         self.batched = qp == "jax"
+        self._warm = None                                   # the warm-up's hot start (osqp)
         if planner is not None and (qp != "osqp" or planner.qp != "osqp" or planner.structure != structure):
             raise ValueError("planner: an osqp Planner of the same structure, for qp='osqp'")
         if qp == "osqp":
@@ -105,15 +106,18 @@ class Planning:
         before = structure.segment_phase[: int(np.argmax(structure.knot_mode == CONTACT))]
         self._contact_time = jax.jit(lambda q: jnp.sum(tr.unpack(tr.initial_guess(q))["dt"][before]))
 
-    @property
-    def hot(self):
-        """The osqp planner's `Planner.hot` (None for qp="jax", which has no hot start); assignable."""
-        return None if self.batched else self.planner.hot
+    def warm_up(self, params, batch=1):
+        """Compile on `batch` copies of the task params; every later `restart` goes back to the hot start
+        this solve leaves (osqp; the jax back-end has none)."""
+        self.solve([params] * batch, [None] * batch, [True] * batch)
+        self._warm = None if self.batched else self.planner.hot
 
-    @hot.setter
-    def hot(self, value):
-        if not self.batched:
-            self.planner.hot = value
+    def restart(self):
+        """Back to the warm-up's hot start (no-op before `warm_up`): a run's first plan then does not
+        depend on the run before it (at 0.88 m/s after a 0.66 m/s run, hot-started by that run's last
+        re-plan near contact, the first plan took 26.5 ms instead of 11.7 ms)."""
+        if self._warm is not None:
+            self.planner.hot = self._warm
 
     def guess_contact_time(self, params):
         """When the default guess of a task makes contact (s): the first plan's expected time to contact."""
@@ -225,6 +229,7 @@ class Pipeline:
     def run(self, members, speed, noise=estimation.NOISE, replan_hz=0.0, seed=0, log=lambda m: None,
             bar=False) -> Outcome:
         """Roll out the members; bar: a tqdm progress bar over the simulated time."""
+        self.planning.restart()
         sc, dt, seg, T = self.scene, self.scene.timestep, self.segment, self.steps
         B, n, mass = len(members), -self.u, sc.object_mass
         q0, v0 = self.start_state(speed)

@@ -28,17 +28,16 @@ class Factor:
     def _ldl(self, upper_csc):
         if self._pattern is None:
             self._pattern = ldl.Pattern.load(upper_csc) or False
-            self._indices, self._indptr = upper_csc.indices, upper_csc.indptr
-        same = lambda a, b: a is b or np.array_equal(a, b)    # noqa: E731
-        if self._pattern and same(upper_csc.indices, self._indices) and same(upper_csc.indptr, self._indptr):
-            return self._pattern
-        return None
+        return self._pattern if self._pattern and self._pattern.matches(upper_csc) else None
 
     def factorise(self, upper_csc):
         """A factorisation of this matrix (an object with ``solve(b)``); None on breakdown."""
         pattern = self._ldl(upper_csc)
         if pattern is not None:
             return pattern if pattern.factorise(upper_csc) >= 0 else None
+        return self._qdldl(upper_csc)
+
+    def _qdldl(self, upper_csc):
         try:
             if self._solver is None:
                 self._solver = qdldl.Solver(upper_csc, upper=True)
@@ -54,7 +53,7 @@ class Factor:
         if pattern is not None:
             pos = pattern.factorise(upper_csc)
             return (pos, pattern) if pos >= 0 else (-1, None)
-        solver = self.factorise(upper_csc)
+        solver = self._qdldl(upper_csc)
         if solver is None:
             return -1, None
         dvec = solver.factors()[1]

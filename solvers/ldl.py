@@ -48,6 +48,7 @@ class Pattern:
     def __init__(self, lib, upper_csc, order):
         n = upper_csc.shape[0]
         self.lib, self.n, self.order = lib, n, np.asarray(order, _INT)
+        self._indices, self._indptr = upper_csc.indices, upper_csc.indptr
         col = np.repeat(np.arange(n), np.diff(upper_csc.indptr))
         inv = np.empty(n, _INT)
         inv[self.order] = np.arange(n)
@@ -80,10 +81,15 @@ class Pattern:
         try:
             probe = sp.csc_matrix((np.ones(upper_csc.nnz), upper_csc.indices, upper_csc.indptr), shape=upper_csc.shape)
             probe = probe + sp.eye(upper_csc.shape[0], format="csc") * upper_csc.shape[0]   # diagonally dominant
-            order = qdldl.Solver(sp.triu(probe, format="csc"), upper=True).factors()[2]
+            order = qdldl.Solver(probe, upper=True).factors()[2]
         except Exception:
             return None
         return cls(lib, upper_csc, order)
+
+    def matches(self, upper_csc):
+        """Whether upper_csc has this pattern (the same index arrays, or equal ones)."""
+        same = lambda a, b: a is b or np.array_equal(a, b)    # noqa: E731
+        return same(upper_csc.indices, self._indices) and same(upper_csc.indptr, self._indptr)
 
     def factorise(self, upper_csc):
         """Factorise a matrix of this pattern; its number of positive pivots, −1 on breakdown (a zero

@@ -47,7 +47,7 @@ def test_a_zero_pivot_is_a_breakdown_not_an_inertia():
     pattern = ldl.Pattern(ldl._routines(), upper, np.arange(2))   # no reordering: the first pivot is 0
     assert pattern.factorise(upper) == -1
     factor = convexify.Factor()
-    factor._pattern, factor._indices, factor._indptr = pattern, upper.indices, upper.indptr
+    factor._pattern = pattern
     assert factor.positive_pivots(upper) == (-1, None)
     assert factor.factorise(upper) is None
 
