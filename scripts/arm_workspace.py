@@ -20,9 +20,9 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 def main(argv=None):
     import jax
     jax.config.update("jax_enable_x64", True)
-    from jaxto import simulate
-    from jaxto.planner import Planner
-    from sims import workspace
+    from jaxto.planning.planner import Planner
+    from jaxto.studies import scenes
+    from sims.arm import workspace
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("scenario", nargs="?", default="halt")
     p.add_argument("--speed", type=float, help="m/s (default: the plan's peak tip speed)")
@@ -31,10 +31,10 @@ def main(argv=None):
     a = p.parse_args(argv)
     planner, params = Planner.from_scenario(a.scenario)
     plan = planner.solve(params)
-    sc = simulate.scene(plan, params, "arm")
+    sc = scenes.scene(plan, params, "arm")
     speed = a.speed or float(np.abs(plan.traj["cd"]).max())
     accel = a.acceleration or float(np.abs(plan.traj["cdd"]).max())
-    lo, hi = simulate.workspace(params)
+    lo, hi = scenes.workspace(params)
     out = workspace.report(sc, lo, hi, plan.normal, speed, accel, step=a.step,
                            start=np.asarray(params["initial"]["ee_position"]))
     print(json.dumps({"scenario": a.scenario, **out}))

@@ -26,15 +26,15 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 sys.path.insert(0, str(Path(__file__).parent.parent))
 
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
+import jax
+import jax.numpy as jnp
 
 jax.config.update("jax_enable_x64", True)
 
-from jaxto import scenario  # noqa: E402
-from jaxto.jit_planner import JitPlanner  # noqa: E402
-from jaxto.planner import Planner  # noqa: E402
-from jaxto.sweep import Sweep  # noqa: E402
+from jaxto.planning.jit_planner import JitPlanner
+from jaxto.planning.planner import Planner
+from jaxto.planning.sweep import Sweep
+from jaxto.problem import scenario
 
 KEY = "initial.velocity.1"
 

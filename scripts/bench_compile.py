@@ -18,12 +18,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent.parent))
 
-import jax  # noqa: E402
+import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from jaxto import scenario  # noqa: E402
-from jaxto.jit_planner import JitPlanner  # noqa: E402
+from jaxto.planning.jit_planner import JitPlanner
+from jaxto.problem import scenario
 
 
 def measure(planner, params, size):

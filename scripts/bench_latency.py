@@ -20,9 +20,9 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-from jaxto import scenario  # noqa: E402
-from jaxto.replanning import BUDGET, WINDOW, Planning, task  # noqa: E402
-from sims import estimation  # noqa: E402
+from jaxto.problem import scenario
+from jaxto.studies.pipeline import BUDGET, WINDOW, Planning, task
+from sims import estimation
 
 
 def main():

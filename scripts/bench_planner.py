@@ -21,11 +21,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-import casadi_peer  # noqa: E402
-import numpy as np  # noqa: E402
+import casadi_peer
+import numpy as np
 
-from jaxto import scenario  # noqa: E402
-from jaxto.planner import Planner  # noqa: E402
+from jaxto.planning.planner import Planner
+from jaxto.problem import scenario
 
 
 def main(argv=None):

@@ -29,20 +29,20 @@ def setup(steps, robot="floating"):
     """The halt plan's Reference (planned on the CPU), its scene and initial state, for the robot."""
     import jax
     jax.config.update("jax_enable_x64", True)
-    from jaxto import simulate
-    from jaxto.planner import Planner
+    from jaxto.planning.planner import Planner
+    from jaxto.studies import scenes
     with jax.default_device(jax.devices("cpu")[0]):
         planner, params = Planner.from_scenario("halt")
         plan = planner.solve(params)
-    sc = simulate.scene(plan, params, robot)
-    return sc, simulate.reference(plan, sc, steps), simulate.initial_state(sc, params)
+    sc = scenes.scene(plan, params, robot)
+    return sc, scenes.reference(plan, sc, steps), scenes.initial_state(sc, params)
 
 
 def bench_mjx(sc, ref, state, size, playback):
     import jax
 
     from sims import controller
-    from sims.rollout import make_rollout
+    from sims.point.mjx_engine import make_rollout
     rollout = make_rollout(sc, playback)
     refs = controller.stack([ref] * size)
     q0 = np.repeat(state[0][None], size, 0)
@@ -60,7 +60,7 @@ def _init(sc, ref, state, playback):
 
 
 def _one(scale):
-    from sims import c_engine
+    from sims.point import c_engine
     q0, v0 = _WORK["state"]
     tr = c_engine.run_one(_WORK["sc"], _WORK["ref"], q0, v0 * scale, _WORK["playback"])
     return float(tr.force.max())
@@ -87,7 +87,8 @@ def bench_open_loop(sc, ref, state, n, threads):
     import mujoco
     from mujoco import rollout
 
-    from sims import c_engine, controller
+    from sims import controller
+    from sims.point import c_engine
     m = sc.model()
     d = mujoco.MjData(m)
     d.qpos[:], d.qvel[:] = state

@@ -22,14 +22,16 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent.parent))
 
-import jax  # noqa: E402
+import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from jaxto import robustness, scenario, sharding, simulate  # noqa: E402
-from jaxto.jit_planner import JitPlanner  # noqa: E402
-from jaxto.planner import Planner  # noqa: E402
-from jaxto.sweep import Sweep  # noqa: E402
+from jaxto.planning import sharding
+from jaxto.planning.jit_planner import JitPlanner
+from jaxto.planning.planner import Planner
+from jaxto.planning.sweep import Sweep
+from jaxto.problem import scenario
+from jaxto.studies import robustness, scenes
 
 KEY = "initial.velocity.1"
 
@@ -69,9 +71,9 @@ def bench_sweep(counts, n):
 def bench_robustness(counts, r, steps):
     planner, params = Planner.from_scenario("halt")
     plan = planner.solve(params)
-    sc = simulate.scene(plan, params)
-    steps = steps or simulate.steps_for([plan], sc, hold=0.5)
-    refs = [simulate.reference(plan, sc, steps)]
+    sc = scenes.scene(plan, params)
+    steps = steps or scenes.steps_for([plan], sc, hold=0.5)
+    refs = [scenes.reference(plan, sc, steps)]
     scales = 1.0 + np.linspace(-0.05, 0.05, r)
     rows, ref = [], None
     for d in counts:

@@ -15,7 +15,7 @@ import time
 
 import jax
 
-from jaxto.jit_planner import JitPlanner
+from jaxto.planning.jit_planner import JitPlanner
 
 
 def median_seconds(fn, repeat):

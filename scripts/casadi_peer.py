@@ -1,10 +1,10 @@
-"""CasADi + IPOPT peer: an independent transcription of DESIGN.md's canonical formulation.
+"""CasADi + IPOPT peer: an independent transcription of the canonical formulation (docs/formulation.md).
 
 Used as the peer in benchmarks and as a check of jaxto's own solver.  The scenario is the
-dict parsed from a TOML scenario file (DESIGN.md, "Scenario files").  The NLP is built once
+dict parsed from a TOML scenario file (docs/scenarios.md).  The NLP is built once
 (`build`); `Peer.solve()` times only the IPOPT call.
 
-Conventions (DESIGN.md, "The canonical formulation"):
+Conventions (docs/formulation.md):
   * a phase's ``knots`` entry is its number of segments n_p; knots i = 0..N, N = sum n_p;
     knot i takes the mode (and stage) of segment i, knot N that of segment N-1;
   * friction: the 4-edge pyramid cone{n ± mu t1, n ± mu t2} written in its exact halfspace

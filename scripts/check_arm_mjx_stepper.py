@@ -17,8 +17,8 @@ import jax
 import numpy as np
 
 from sims import stream
-from sims.arm import ArmScene
-from sims.arm_stepping import ArmCStepper, ArmMjxStepper
+from sims.arm.scene import ArmScene
+from sims.arm.stepping import ArmCStepper, ArmMjxStepper
 
 U = np.array([0.0, 1.0, 0.0])
 

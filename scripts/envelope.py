@@ -1,4 +1,4 @@
-"""Reliability across DESIGN.md's envelope: jaxto's planner against CasADi + IPOPT on seeded random tasks.
+"""Reliability across the user envelope (docs/known-issues.md): jaxto's planner against CasADi + IPOPT on seeded random tasks.
 
     python scripts/envelope.py [--scenario halt halt_push] [-n 30] [--seed 0] [--json FILE]
 
@@ -23,10 +23,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-import casadi_peer  # noqa: E402
+import casadi_peer
 
-from jaxto import scenario  # noqa: E402
-from jaxto.planner import Planner  # noqa: E402
+from jaxto.planning.planner import Planner
+from jaxto.problem import scenario
 
 IPOPT_SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 IPOPT_INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed")

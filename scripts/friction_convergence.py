@@ -28,25 +28,25 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-from jaxto import models, scenario  # noqa: E402
-from jaxto.jit_planner import JitPlanner  # noqa: E402
-from jaxto.planner import Planner  # noqa: E402
-from sims import friction  # noqa: E402
+from jaxto.planning.jit_planner import JitPlanner
+from jaxto.planning.planner import Planner
+from jaxto.problem import physics, scenario
+from sims import friction
 
 MUS, SPEEDS = (0.0, 0.005, 0.01, 0.015, 0.02), (0.5, 0.6, 0.7, 0.8)
 
 
 def fixed_direction(yd, f, in_contact, params):
     """Kinetic friction along the initial motion direction m̂ = −n (the halt's exact law)."""
-    m = -models.contact_normal(params)
-    return in_contact[..., None] * f / params["object"]["mass"] - params["object"]["rolling_friction"] * models.GRAVITY * m + 0 * yd
+    m = -physics.contact_normal(params)
+    return in_contact[..., None] * f / params["object"]["mass"] - params["object"]["rolling_friction"] * physics.GRAVITY * m + 0 * yd
 
 
 def invariants(plan, p, in_contact):
     """(|impulse − M Δẏ| in N s, |ẏ_N(RK4) − ẏ_N(plan)| in m/s)."""
     M = float(p["object"]["mass"])
     t, yd, f = plan.time, plan.traj["yd"], plan.traj["f"]
-    acc = lambda v, ff, k: np.asarray(models.object_acceleration(v, ff, np.asarray(k), p))  # noqa: E731
+    acc = lambda v, ff, k: np.asarray(physics.object_acceleration(v, ff, np.asarray(k), p))  # noqa: E731
     a = acc(yd, f, in_contact)
     impulse = np.sum(np.diff(t)[:, None] / 2 * M * (a[:-1] + a[1:]), axis=0)
     err_momentum = float(np.max(np.abs(impulse - M * (yd[-1] - yd[0]))))
@@ -77,7 +77,7 @@ def main():
     ap.add_argument("--ipopt", action="store_true")
     a = ap.parse_args()
     if a.model == "fixed":
-        models.object_acceleration = fixed_direction
+        physics.object_acceleration = fixed_direction
     structure, params = scenario.load("halt")
     structure = scenario.with_friction(structure)
     planner = (JitPlanner if a.planner == "jit" else Planner)(structure, params, {"max_iterations": a.iterations})
@@ -94,7 +94,7 @@ def main():
     vs = rng.normal(size=(100, 3)) * rng.choice([1e-3, 1e-2, 1], size=(100, 1))
     p1 = scenario.set_path(params, "object.rolling_friction", 0.01)
     law = max(float(np.max(np.abs(friction.force(np, v, 0.01, 20.0) / 20.0
-                                  - np.asarray(models.object_acceleration(v, 0 * v, np.zeros(()), p1))))) for v in vs)
+                                  - np.asarray(physics.object_acceleration(v, 0 * v, np.zeros(()), p1))))) for v in vs)
     print(f"sims.friction vs planner law, max |Δa| over 100 velocities: {law:.1e} m/s²")
     ok = 0
     for mu in MUS:

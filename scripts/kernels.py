@@ -11,14 +11,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent.parent))
 
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
+import jax
+import jax.numpy as jnp
+import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-from jaxto.jit_planner import JitPlanner  # noqa: E402
-from solvers.kkt_dense import DenseKKT  # noqa: E402
+from jaxto.planning.jit_planner import JitPlanner
+from solvers.kkt_dense import DenseKKT
 
 
 def timed(f, args, reps):

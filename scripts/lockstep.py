@@ -18,13 +18,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent.parent))
 
-import jax  # noqa: E402
-import numpy as np  # noqa: E402
+import jax
+import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-from jaxto import scenario  # noqa: E402
-from jaxto.jit_planner import JitPlanner  # noqa: E402
+from jaxto.planning.jit_planner import JitPlanner
+from jaxto.problem import scenario
 
 KEY = "initial.velocity.1"
 RUNS, LANES = collections.Counter(), collections.Counter()

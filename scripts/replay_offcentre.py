@@ -19,10 +19,10 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from jaxto.planner import Planner  # noqa: E402
-from jaxto.simulate_rigid import replay  # noqa: E402
+from jaxto.planning.planner import Planner
+from jaxto.studies.rigid_scenes import replay
 
 KEPT = 1e-3          # m: the largest tip–object gap that counts as contact
 

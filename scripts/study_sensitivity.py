@@ -16,10 +16,10 @@ import matplotlib
 import numpy as np
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from jaxto import scenario  # noqa: E402
-from jaxto.jit_planner import JitPlanner  # noqa: E402
+from jaxto.planning.jit_planner import JitPlanner
+from jaxto.problem import scenario
 
 KEY = "initial.velocity.1"
 

@@ -20,7 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from .friction import GRAVITY
+from sims.friction import GRAVITY
 
 SENSING_RATE = 100.0     # Hz (the paper's motion capture)
 NOISE = 1e-3             # m: default σ of a position sample

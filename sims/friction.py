@@ -2,7 +2,7 @@
 
 The scene has no gravity (the table is implicit), so the rollouts apply this force to the
 object's slide joints each step (`qfrc_applied`) when `Scene.rolling_friction` > 0. The law and
-its smoothing ε are the planner's object model (DESIGN.md), so a plan for the true μ_r is a plan
+its smoothing ε are the planner's object model (docs/formulation.md), so a plan for the true μ_r is a plan
 for the simulated object.
 """
 from __future__ import annotations

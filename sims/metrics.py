@@ -1,4 +1,4 @@
-"""Per-rollout metrics of DESIGN.md, vectorised over any leading batch axes of a Trace.
+"""Per-rollout metrics (docs/simulation.md, "Metrics"), vectorised over any leading batch axes of a Trace.
 
 peak force, impulse, contact duration, contact lost (after first contact, a gap over 1 mm for
 over 20 ms), halted (at the end the object is slower than 2 cm/s and against the tip, gap under
@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .controller import CONTACT_FORCE
-from .rollout import Trace
+from sims.controller import CONTACT_FORCE
+from sims.trace import Trace
 
 LOST_GAP, LOST_TIME = 1e-3, 0.02        # m, s
 HALT_SPEED, WORKSPACE_TOL = 0.02, 0.01  # m/s, m

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .controller import Reference, playback
+from sims.controller import Reference, playback
 
 STREAM_RATE = 200.0    # Hz (the paper's control rate)
 BLEND = 0.02           # s: the window over which a newer plan takes over

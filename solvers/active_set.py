@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from .convexify import Ladder
+from solvers.convexify import Ladder
 
 # −ε on the working set's rows (dependent rows stay factorisable; iterative refinement then
 # solves the unregularised system).  Not smaller: at 1e-10 the −ε of a dependent row was absorbed
@@ -57,7 +57,7 @@ class ActiveSetPolish:
         shift=None: inertia control (the exact Hessian; δ ≥ floor from the ladder); a number: h_data
         is convex already and gets that δ, without a search (the convexified QP solved exactly).
         max_rounds: at most this many working sets (default self.rounds)."""
-        n, m = self.n, self.m
+        m = self.m
         A = self.a.view(a_data)
         fin_u, fin_l = np.isfinite(u), np.isfinite(l)
         scale = 1.0 + np.abs(np.where(fin_u, u, 0)) + np.abs(np.where(fin_l, l, 0))

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import qdldl
 
-from . import ldl
+from solvers import ldl
 
 DELTA_MIN, DELTA_FIRST, DELTA_MAX = 1e-8, 1e-4, 1e10
 

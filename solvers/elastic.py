@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .qp_osqp import OSQPBackend, QPSolution
+from solvers.qp_osqp import OSQPBackend, QPSolution
 
 MAX_ITER = 1000
 
@@ -20,7 +20,7 @@ class ElasticQP:
         me, mi, nb = je.shape[0], ji.shape[0], len(bounded)
         self.sizes = (n, me, mi, nb)
         ns = 2 * me + mi
-        r_eq, r_in, r_b, r_s = 0, me, me + mi, me + mi + nb
+        r_in, r_b, r_s = me, me + mi, me + mi + nb
         rows = [je.rows, np.arange(me), np.arange(me),
                 r_in + ji.rows, r_in + np.arange(mi),
                 r_b + np.arange(nb), r_s + np.arange(ns)]

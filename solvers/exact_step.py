@@ -16,7 +16,6 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 EPS = 1e-8
 DELTA_MIN, DELTA_FIRST, DELTA_MAX = 1e-8, 1e-4, 1e10

@@ -30,7 +30,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .exact_step import DELTA_MIN, EPS, factor_ladder
+from solvers.exact_step import DELTA_MIN, EPS, factor_ladder
 
 FLAGS = ("ok", "weakly_active", "singular_kkt", "not_converged")
 OK, WEAK, SINGULAR, NOT_CONVERGED = range(4)

@@ -14,7 +14,7 @@ import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 import numpy as np
 
-from .coo import COO
+from solvers.coo import COO
 
 
 def _tri(a, b, lower=True, trans=False):

@@ -9,7 +9,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 
-from .coo import COO
+from solvers.coo import COO
 
 
 class DenseKKT:

@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .coloring import HessianColoring, JacobianColoring
+from solvers.coloring import HessianColoring, JacobianColoring
 
 
 def _empty(x, params):

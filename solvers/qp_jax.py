@@ -20,9 +20,9 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from .coo import COO
-from .kkt_dense import DenseKKT
-from .lanes import when
+from solvers.coo import COO
+from solvers.kkt_dense import DenseKKT
+from solvers.lanes import when
 
 SOLVED, INACCURATE, INFEASIBLE, UNBOUNDED, FAILED = range(5)
 STATUS = ("solved", "inaccurate", "infeasible", "unbounded", "failed")

@@ -1,4 +1,4 @@
-"""The result of an NLP solve (the generic solver contract of DESIGN.md)."""
+"""The result of an NLP solve (the generic solver contract: docs/method.md)."""
 from __future__ import annotations
 
 import dataclasses

@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .active_set import ActiveSetPolish
-from .convexify import DELTA_MIN, Ladder
-from .elastic import ElasticQP
-from .qp_osqp import OSQPBackend, QPSolution
+from solvers.active_set import ActiveSetPolish
+from solvers.convexify import DELTA_MIN, Ladder
+from solvers.elastic import ElasticQP
+from solvers.qp_osqp import OSQPBackend, QPSolution
 
 DEFAULTS = dict(max_iterations=200, feasibility_tol=1e-8, stationarity_tol=1e-6,
                 complementarity_tol=1e-6, armijo=1e-4, max_backtracks=12, nu_max=1e8,

@@ -18,13 +18,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .coo import COO
-from .exact_step import ExactStep, factor_ladder
-from .kkt_block import BlockKKT
-from .kkt_dense import DenseKKT
-from .qp_jax import FAILED as FAILED_QP
-from .qp_jax import INFEASIBLE, JaxQP
-from .result import STATUSES
+from solvers.coo import COO
+from solvers.exact_step import ExactStep, factor_ladder
+from solvers.kkt_block import BlockKKT
+from solvers.kkt_dense import DenseKKT
+from solvers.qp_jax import FAILED as FAILED_QP
+from solvers.qp_jax import INFEASIBLE, JaxQP
+from solvers.result import STATUSES
 
 CONVERGED, NLP_INFEASIBLE, MAX_ITERATIONS, FAILED = (STATUSES.index(s) for s in STATUSES)
 DEFAULTS = dict(max_iterations=200, feasibility_tol=1e-8, stationarity_tol=1e-6, complementarity_tol=1e-6,

@@ -6,7 +6,7 @@ jax.config.update("jax_enable_x64", True)
 
 @pytest.fixture(scope="session")
 def halt():
-    from jaxto.planner import Planner
+    from jaxto.planning.planner import Planner
     planner, params = Planner.from_scenario("halt")
     return planner, params, planner.solve(params)
 
@@ -14,22 +14,22 @@ def halt():
 @pytest.fixture(scope="session")
 def halt_friction():
     """`halt`'s planner built to take rolling friction too: (planner, frictionless params)."""
-    from jaxto import scenario
-    from jaxto.planner import Planner
+    from jaxto.planning.planner import Planner
+    from jaxto.problem import scenario
     structure, params = scenario.load("halt")
     return Planner(scenario.with_friction(structure), params), params
 
 
 @pytest.fixture(scope="session")
 def halt_push():
-    from jaxto.planner import Planner
+    from jaxto.planning.planner import Planner
     return Planner.from_scenario("halt_push")
 
 
 @pytest.fixture(scope="session")
 def agnostic_plan():
     """The impact-agnostic `halt`: (plan, params)."""
-    from jaxto import studies
-    from jaxto.planner import Planner
-    structure, params = studies.agnostic_task()
+    from jaxto.planning.planner import Planner
+    from jaxto.studies import reproduce
+    structure, params = reproduce.agnostic_task()
     return Planner(structure, params).solve(params), params

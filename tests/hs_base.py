@@ -1,6 +1,6 @@
 """Hock-Schittkowski test problems for the generic NLP solver (`solvers.solve`).
 
-Every problem is written in the contract's form (see DESIGN.md, "The generic solver
+Every problem is written in the contract's form (see docs/method.md, "The generic solver
 contract"):
 
     minimize objective(x, params)
@@ -24,7 +24,6 @@ to the published accuracy; None where the minimizer is not unique.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Callable, Optional
 

@@ -4,16 +4,9 @@ and the sources of `f_star` are described in `hs_base`."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Callable, Optional
 
 import jax.numpy as jnp
-import numpy as np
-
-
-
 from hs_base import INF, Problem, _p, _rosenbrock  # noqa: E402,F401
-
 
 # --------------------------------------------------------------------------- HS1
 HS1 = _p("hs1", _rosenbrock, (-2.0, 1.0),
@@ -213,7 +206,20 @@ HS21 = _p("hs21", _hs21_f, (-1.0, -1.0), ineq=_hs21_ineq,
 
 
 from hs_problems_more import (  # noqa: E402
-    HS26, HS27, HS28, HS35, HS39, HS40, HS42, HS43, HS48, HS51, HS65, HS71, HS76, HS100,
+    HS26,
+    HS27,
+    HS28,
+    HS35,
+    HS39,
+    HS40,
+    HS42,
+    HS43,
+    HS48,
+    HS51,
+    HS65,
+    HS71,
+    HS76,
+    HS100,
 )
 
 PROBLEMS: tuple[Problem, ...] = (

@@ -4,7 +4,6 @@ from __future__ import annotations
 import math  # noqa: F401
 
 import jax.numpy as jnp
-
 from hs_base import INF, _p  # noqa: F401
 
 

@@ -3,16 +3,19 @@ import mujoco
 import numpy as np
 import pytest
 
-from jaxto import simulate
-from jaxto.scenario import ScenarioError
-from sims import arm, arm_rollout, c_engine, ik, metrics
+from jaxto.problem.scenario import ScenarioError
+from jaxto.studies import scenes
+from sims import metrics
+from sims.arm import ik, rollout
+from sims.arm import scene as arm
+from sims.point import c_engine
 
 
 @pytest.fixture(scope="module")
 def arm_halt(halt):
     _, params, plan = halt
-    sc = simulate.scene(plan, params, "arm")
-    ref = simulate.reference(plan, sc, simulate.steps_for([plan], sc, hold=0.3))
+    sc = scenes.scene(plan, params, "arm")
+    ref = scenes.reference(plan, sc, scenes.steps_for([plan], sc, hold=0.3))
     return sc, params, plan, ref
 
 
@@ -20,8 +23,8 @@ def arm_halt(halt):
 def aware(arm_halt):
     sc, params, plan, ref = arm_halt
     record = {}
-    tr = arm_rollout.run_one(sc, ref, *simulate.initial_state(sc, params), record=record)
-    m = metrics.evaluate(tr, sc.timestep, plan.normal, sc.half_size, *simulate.workspace(params), planned_force=ref.fn)
+    tr = rollout.run_one(sc, ref, *scenes.initial_state(sc, params), record=record)
+    m = metrics.evaluate(tr, sc.timestep, plan.normal, sc.half_size, *scenes.workspace(params), planned_force=ref.fn)
     return tr, m, record
 
 
@@ -78,8 +81,8 @@ def test_impact_aware_on_the_arm_tracks_the_plan_keeps_contact_and_halts(arm_hal
 
 def test_compliance_only_on_the_arm_hits_at_least_ten_times_harder(arm_halt, aware):
     sc, params, plan, plan_ref = arm_halt
-    ref = simulate.compliance(sc, params, 10.0, len(plan_ref.fn))     # one row count: one IK compilation
-    tr = c_engine.run_one(sc, ref, *simulate.initial_state(sc, params))
+    ref = scenes.compliance(sc, params, 10.0, len(plan_ref.fn))     # one row count: one IK compilation
+    tr = c_engine.run_one(sc, ref, *scenes.initial_state(sc, params))
     assert tr.force.max() >= 10 * aware[1]["peak_force"]
     v0 = np.asarray(params["initial"]["velocity"])
     dp = sc.object_mass * ((v0 - tr.yd[-1]) @ -plan.normal)
@@ -93,4 +96,4 @@ def test_the_arm_refuses_what_it_cannot_reach_or_play(halt, arm_halt):
     with pytest.raises(ValueError, match="cannot follow"):
         sc.adapt(ref._replace(c=ref.c + np.linspace(0, 2.0, len(ref.fn))[:, None] * np.array([0, 1, 0], np.float32)))
     with pytest.raises(ScenarioError, match="--robot"):
-        simulate.scene(plan, halt[1], "humanoid")
+        scenes.scene(plan, halt[1], "humanoid")

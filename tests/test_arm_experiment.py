@@ -5,10 +5,12 @@ import importlib.resources
 import numpy as np
 import pytest
 
-from jaxto import cli, experiment
-from sims import arm_rollout, friction, stream
-from sims.arm import ArmScene
-from sims.arm_stepping import ArmCStepper
+from jaxto import cli
+from jaxto.studies import experiment
+from sims import friction, stream
+from sims.arm import rollout as arm_rollout
+from sims.arm.scene import ArmScene
+from sims.arm.stepping import ArmCStepper
 
 U = np.array([0.0, 1.0, 0.0])
 FIELDS = ("speed", "r2", "estimated_velocity", "latency_ms", "peak_force", "baseline_peak_force", "ratio",

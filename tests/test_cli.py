@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from jaxto import scenario
+from jaxto.problem import scenario
 
 
 def run(*args):
@@ -86,7 +86,7 @@ class _Plan:
 def test_exit_code_follows_the_statuses_and_json_is_printed(monkeypatch, capsys, statuses, code):
     """The mapping status -> exit code, with the solver replaced by one returning the given statuses."""
     from jaxto import cli
-    from jaxto.planner import Planner
+    from jaxto.planning.planner import Planner
     it = iter(statuses)
     solver = type("Solver", (), {"solve": lambda self, params: _Plan(next(it))})
     monkeypatch.setattr(Planner, "from_scenario", classmethod(lambda cls, src, options=None: (solver(), None)))

@@ -5,8 +5,9 @@ import sys
 import numpy as np
 import pytest
 
-from sims import c_engine, estimation, friction, stepping, stream
-from sims.scene import Scene
+from sims import estimation, friction, stream
+from sims.point import c_engine, stepping
+from sims.point.scene import Scene
 
 U = np.array([0.0, 1.0, 0.0])
 
@@ -90,7 +91,8 @@ def _cli(*args):
                                       ({"replan": 500.0}, "--replan"), ({"robot": "arm9"}, "--robot"),
                                       ({"friction": float("nan")}, "--friction"), ({"engine": "gpu"}, "--engine")])
 def test_bad_options_name_the_flag(kw, flag):
-    from jaxto import experiment, scenario
+    from jaxto.problem import scenario
+    from jaxto.studies import experiment
     with pytest.raises(scenario.ScenarioError, match=flag):
         experiment.check(**kw)
 
@@ -101,7 +103,7 @@ def test_the_verb_exits_2_on_bad_input():
 
 
 def test_a_replan_starts_from_the_moving_end_effector(halt):
-    from jaxto import scenario
+    from jaxto.problem import scenario
     planner, params, nominal = halt
     p = scenario.set_path(scenario.set_path(params, "initial.ee_velocity", [0.0, -0.3, 0.0]), "initial.position.1", 0.02)
     plan = planner.solve(p)
@@ -113,7 +115,7 @@ def test_a_replan_starts_from_the_moving_end_effector(halt):
 def test_every_run_starts_from_the_warm_up_not_from_the_run_before():
     """Runs are independent: a run's first plan is hot-started by the warm-up's solve, whatever ran
     before it (else a run after another speed started from that run's last re-plan, near contact)."""
-    from jaxto.experiment import Experiment
+    from jaxto.studies.experiment import Experiment
     exp = Experiment("halt", engine="c")
     first, _ = exp.run(0.88)
     exp.run(0.66, replan=20.0)

@@ -9,7 +9,7 @@ import jax
 import numpy as np
 import pytest
 
-from jaxto import guess, models, scenario
+from jaxto.problem import guess, physics, scenario
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "scripts"))
 
@@ -67,7 +67,7 @@ def test_the_guess_obeys_the_friction_dynamics(halt_friction):
     assert rows["object dynamics"] <= 1e-12 and rows["contact kinematics"] <= 1e-12, rows
     yd = np.asarray(tr.unpack(x)["yd"])[:, 1]
     kc = int(np.argmax(tr._in_contact))
-    assert yd[kc] >= guess.ARRIVAL * SPEED and yd[kc] < SPEED - 0.1 * MU * models.GRAVITY  # slowed, still arriving
+    assert yd[kc] >= guess.ARRIVAL * SPEED and yd[kc] < SPEED - 0.1 * MU * physics.GRAVITY  # slowed, still arriving
 
 
 def test_friction_halt_converges_to_ipopts_optimum_with_the_momentum_balance(halt_friction):
@@ -79,7 +79,7 @@ def test_friction_halt_converges_to_ipopts_optimum_with_the_momentum_balance(hal
     M = float(p["object"]["mass"])
     h = np.diff(plan.time)
     yd, f = plan.traj["yd"], plan.traj["f"]
-    friction = np.asarray(models.object_acceleration(yd, 0 * f, np.zeros(len(yd)), p)) * M
+    friction = np.asarray(physics.object_acceleration(yd, 0 * f, np.zeros(len(yd)), p)) * M
     friction_impulse = np.sum(h[:, None] / 2 * (friction[:-1] + friction[1:]), axis=0)
     contact_impulse = np.sum(h[:, None] / 2 * (f[:-1] + f[1:]), axis=0)
     # contact force and friction together take the object's momentum; friction takes part of it

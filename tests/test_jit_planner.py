@@ -4,8 +4,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxto import scenario
-from jaxto.jit_planner import JitPlanner
+from jaxto.planning.jit_planner import JitPlanner
+from jaxto.problem import scenario
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +51,7 @@ def test_vmap_batch_equals_single_solves_and_the_osqp_backend(jit_halt, halt):
 
 
 def test_unknown_qp_backend_is_rejected():
-    from jaxto.planner import Planner
+    from jaxto.planning.planner import Planner
     structure, params = scenario.load("halt")
     with pytest.raises(ValueError, match="qp"):
         Planner(structure, params, {"qp": "cvx"})

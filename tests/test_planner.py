@@ -1,9 +1,8 @@
-"""The planner on the canonical tasks of DESIGN.md (independent optimum: J = 2.49636, α−1 = 2.196)."""
+"""The planner on the canonical tasks (docs/formulation.md) (independent optimum: J = 2.49636, α−1 = 2.196)."""
 import numpy as np
-import pytest
 
-from jaxto import scenario
-from jaxto.planner import Planner
+from jaxto.planning.planner import Planner
+from jaxto.problem import scenario
 
 
 def test_halt_reaches_the_independent_optimum(halt):

@@ -1,7 +1,7 @@
 """Reliability: random feasible tasks of the envelope converge and obey the physics; impossible
 tasks are reported infeasible; non-finite function values never leak out of the solver.
 
-The property envelope (slightly inside DESIGN.md's): mass 8–25 kg, speed 0.35–0.8 m/s, a
+The property envelope (slightly inside the documented envelope): mass 8–25 kg, speed 0.35–0.8 m/s, a
 workspace 0.6–1.0 m long from y = 0.2–0.3, the end-effector starting 30–60 % along it, desired
 force 15–40 N, acceleration limit 6–15 m/s², and the force-limited halting distance
 M v² / (2 f_d) at most 35 % of the workspace.
@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import solvers
-from jaxto import scenario
+from jaxto.problem import scenario
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "scripts"))
 

@@ -4,10 +4,13 @@ converges from the default guess with the margin it was built for."""
 import numpy as np
 import pytest
 
-from jaxto import replanning, scenario, simulate
-from jaxto.robustness import FORCE_FACTOR
-from sims import c_engine, metrics
+from jaxto.problem import scenario
+from jaxto.studies import pipeline as replanning
+from jaxto.studies import scenes
+from jaxto.studies.robustness import FORCE_FACTOR
+from sims import metrics
 from sims.friction import GRAVITY
+from sims.point import c_engine
 
 MU, SPEED = 0.005, 0.63
 
@@ -36,11 +39,11 @@ def _task(params, state, planner, margin, closing, acceleration=1.0):
 def _succeeds(plan, params, ahead):
     """The plan played (C engine) against the real object of `params` placed `ahead` m further along its
     motion: halted, contact kept, peak within FORCE_FACTOR × planned (jaxto.robustness's success)."""
-    sc = simulate.Scene(dim=3, object_mass=20.0, half_size=0.1, rolling_friction=MU)
-    ref = simulate.reference(plan, sc, simulate.steps_for([plan], sc, 0.8))
+    sc = scenes.Scene(dim=3, object_mass=20.0, half_size=0.1, rolling_friction=MU)
+    ref = scenes.reference(plan, sc, scenes.steps_for([plan], sc, 0.8))
     real = scenario.set_path(params, "initial.position", [0.0, ahead, 0.0])
-    tr = c_engine.run_one(sc, ref, *simulate.initial_state(sc, real))
-    m = metrics.evaluate(tr, sc.timestep, plan.normal, 0.1, *simulate.workspace(params))
+    tr = c_engine.run_one(sc, ref, *scenes.initial_state(sc, real))
+    m = metrics.evaluate(tr, sc.timestep, plan.normal, 0.1, *scenes.workspace(params))
     return bool(m["success"]) and m["peak_force"] <= FORCE_FACTOR * plan.peak_force
 
 

@@ -5,7 +5,8 @@ import sys
 
 import numpy as np
 
-from jaxto import report, studies
+from jaxto.studies import reproduce as studies
+from jaxto.studies import reproduce_report
 
 
 def test_studies_write_the_contract(halt, agnostic_plan, tmp_path):
@@ -20,7 +21,7 @@ def test_studies_write_the_contract(halt, agnostic_plan, tmp_path):
     summary.update(hp)
     summary["scene"] = {"timestep": sim.scene.timestep, "solref": list(sim.scene.solref),
                         "ee_mass": sim.scene.ee_mass, "tip_radius": sim.scene.tip_radius}
-    report.write_all(str(tmp_path), summary, curves)
+    reproduce_report.write_all(str(tmp_path), summary, curves)
 
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["compliance"]["stiffness"] == [10, 100, 1000] and len(s["compliance"]["peak_force"]) == 3

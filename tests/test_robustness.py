@@ -2,8 +2,10 @@
 import numpy as np
 import pytest
 
-from jaxto import cli, robustness, simulate
-from sims import c_engine, controller, metrics
+from jaxto import cli
+from jaxto.studies import robustness, scenes
+from sims import controller, metrics
+from sims.point import c_engine
 
 
 @pytest.fixture(scope="module")
@@ -21,9 +23,9 @@ def small(study):
 def play(study, scale, playback):
     plan = study.plan(0.0)
     sc = study.engine.scene
-    ref = simulate.reference(plan, sc, study.steps([plan], 0.1))
-    tr = c_engine.run_one(sc, ref, *simulate.initial_state(sc, study.params, scale), playback)
-    m = metrics.evaluate(tr, sc.timestep, plan.normal, sc.half_size, *simulate.workspace(study.params))
+    ref = scenes.reference(plan, sc, study.steps([plan], 0.1))
+    tr = c_engine.run_one(sc, ref, *scenes.initial_state(sc, study.params, scale), playback)
+    m = metrics.evaluate(tr, sc.timestep, plan.normal, sc.half_size, *scenes.workspace(study.params))
     return robustness.outcome(m, robustness.FORCE_FACTOR * plan.peak_force), tr
 
 
@@ -68,7 +70,7 @@ def test_progress_playback_absorbs_a_5_percent_error_the_timed_one_does_not(stud
 def test_time_playback_of_a_clock_reproduces_the_reference_rows(study):
     plan = study.plan(0.0)
     sc = study.engine.scene
-    ref = simulate.reference(plan, sc, 400)
+    ref = scenes.reference(plan, sc, 400)
     clock = controller.start_clock(np, 3)
     for k in (0, 17, 399):
         row = controller.row_at(np, ref, clock, k * sc.timestep, sc.timestep)
@@ -100,7 +102,7 @@ def test_json_contract_and_rates(small):
 
 
 def test_report_writes_csv_and_figures(small, tmp_path):
-    from jaxto.robustness_report import write_all
+    from jaxto.studies.robustness_report import write_all
     summary, rows = small
     write_all(tmp_path, [summary, summary], [rows, rows])
     for name in ("rollouts.csv", "spreads.csv", "summary.json", "epsilon.png", "spread.png"):

@@ -7,9 +7,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxto import scenario
-from jaxto.jit_planner import JitPlanner
-from jaxto.sensitivity import Sensitivity
+from jaxto.planning.jit_planner import JitPlanner
+from jaxto.planning.sensitivity import Sensitivity
+from jaxto.problem import scenario
 from solvers.implicit import FLAGS
 
 KEYS = ["initial.velocity.1", "object.mass", "robot.workspace_hi.1", "force.desired"]

@@ -15,7 +15,9 @@ import jax
 import numpy as np
 import pytest
 
-from jaxto import cli, scenario, sharding
+from jaxto import cli
+from jaxto.planning import sharding
+from jaxto.problem import scenario
 
 SWEEP_KEY, SWEEP_VALUES = "initial.velocity.1", np.linspace(0.5, 0.8, 16)
 ROLLOUTS = 6                                                      # not a multiple of 4: padded to 8
@@ -30,11 +32,11 @@ def small_task():
 
 def results(count):
     """A 16-task sweep and a 6-rollout MJX batch of the robustness engine on `count` devices of this process."""
-    from jaxto import robustness
-    from jaxto.jit_planner import JitPlanner
-    from jaxto.sweep import Sweep, summary
+    from jaxto.planning.jit_planner import JitPlanner
+    from jaxto.planning.sweep import Sweep, summary
+    from jaxto.studies import robustness
     from sims import controller
-    from sims.scene import Scene
+    from sims.point.scene import Scene
 
     structure, params = small_task()
     sweep = Sweep(JitPlanner(structure, params), params, SWEEP_KEY, devices=count)
@@ -53,8 +55,8 @@ def results(count):
 def child(path):
     """In a process with 4 CPU devices: `results` on all 4, and the C engine refusing 2 → JSON at path."""
     jax.config.update("jax_enable_x64", True)
-    from jaxto import robustness
-    from sims.scene import Scene
+    from jaxto.studies import robustness
+    from sims.point.scene import Scene
 
     out = {"available": len(jax.devices()), "4": results(4)}
     try:

@@ -5,24 +5,25 @@ import pathlib
 import numpy as np
 import pytest
 
-from jaxto import simulate
-from sims import c_engine, controller, metrics
-from sims.rollout import Trace
+from jaxto.studies import scenes
+from sims import controller, metrics
+from sims.point import c_engine
+from sims.trace import Trace
 
 
 @pytest.fixture(scope="session")
 def halt_sim(halt):
     _, params, plan = halt
-    sc = simulate.scene(plan, params)
+    sc = scenes.scene(plan, params)
     return sc, params, plan
 
 
 @pytest.fixture(scope="session")
 def aware_run(halt_sim):
     sc, params, plan = halt_sim
-    ref = simulate.reference(plan, sc, simulate.steps_for([plan], sc, hold=0.5))
-    tr = c_engine.run_one(sc, ref, *simulate.initial_state(sc, params))
-    return ref, tr, metrics.evaluate(tr, sc.timestep, plan.normal, sc.half_size, *simulate.workspace(params),
+    ref = scenes.reference(plan, sc, scenes.steps_for([plan], sc, hold=0.5))
+    tr = c_engine.run_one(sc, ref, *scenes.initial_state(sc, params))
+    return ref, tr, metrics.evaluate(tr, sc.timestep, plan.normal, sc.half_size, *scenes.workspace(params),
                                      planned_force=ref.fn)
 
 
@@ -31,7 +32,7 @@ def compliance_peaks(sc, params, stiffness):
     out = []
     for k in stiffness:
         ref = controller.compliance(np.asarray(params["initial"]["ee_position"]), k, sc.object_mass, n, 1600)
-        tr = c_engine.run_one(sc, ref, *simulate.initial_state(sc, params))
+        tr = c_engine.run_one(sc, ref, *scenes.initial_state(sc, params))
         out.append(tr)
     return out
 
@@ -68,17 +69,17 @@ def test_impact_aware_replay_tracks_the_plan(halt_sim, aware_run):
 def test_impact_agnostic_replay_loses_contact_or_overshoots(halt_sim, agnostic_plan):
     sc, _, _ = halt_sim
     plan, params = agnostic_plan
-    ref = simulate.reference(plan, sc, simulate.steps_for([plan], sc, hold=0.5))
-    tr = c_engine.run_one(sc, ref, *simulate.initial_state(sc, params))
-    m = metrics.evaluate(tr, sc.timestep, plan.normal, sc.half_size, *simulate.workspace(params))
+    ref = scenes.reference(plan, sc, scenes.steps_for([plan], sc, hold=0.5))
+    tr = c_engine.run_one(sc, ref, *scenes.initial_state(sc, params))
+    m = metrics.evaluate(tr, sc.timestep, plan.normal, sc.half_size, *scenes.workspace(params))
     assert m["contact_lost"] or m["peak_force"] > 1.25 * plan.peak_force
     assert not m["success"]
 
 
 def test_playback_follows_the_knots_then_holds_still(halt_sim):
     sc, _, plan = halt_sim
-    steps = simulate.steps_for([plan], sc, hold=0.2)
-    ref = simulate.reference(plan, sc, steps)
+    steps = scenes.steps_for([plan], sc, hold=0.2)
+    ref = scenes.reference(plan, sc, steps)
     t = np.arange(steps) * sc.timestep
     k = np.clip(np.round(plan.time / sc.timestep).astype(int), 0, steps - 1)
     on_grid = np.abs(t[k] - plan.time) < 1e-9

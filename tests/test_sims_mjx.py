@@ -2,20 +2,21 @@
 import numpy as np
 import pytest
 
-from jaxto import simulate
-from sims import c_engine, controller, metrics
-from sims.rollout import make_rollout
+from jaxto.studies import scenes
+from sims import controller, metrics
+from sims.point import c_engine
+from sims.point.mjx_engine import make_rollout
 
 
 @pytest.fixture(scope="module")
 def batch(halt):
     _, params, plan = halt
-    sc = simulate.scene(plan, params)
-    steps = simulate.steps_for([plan], sc, hold=0.1)
-    refs = [simulate.reference(plan, sc, steps),
+    sc = scenes.scene(plan, params)
+    steps = scenes.steps_for([plan], sc, hold=0.1)
+    refs = [scenes.reference(plan, sc, steps),
             controller.compliance(np.asarray(params["initial"]["ee_position"]), 100.0, sc.object_mass,
                                   plan.normal, steps)]
-    q0, v0 = simulate.initial_state(sc, params)
+    q0, v0 = scenes.initial_state(sc, params)
     out = make_rollout(sc)(controller.stack(refs), np.stack([q0, q0]), np.stack([v0, v0]))
     return sc, params, plan, refs, (q0, v0), out
 
@@ -37,7 +38,7 @@ def test_mjx_agrees_with_the_c_engine(batch):
 def test_mjx_aware_peak_matches_the_plan_and_compliance_hits_hard(batch):
     sc, params, plan, refs, state, out = batch
     tr = type(out)(*(np.asarray(a, np.float64) for a in out))
-    m = metrics.evaluate(tr, sc.timestep, plan.normal, sc.half_size, *simulate.workspace(params))
+    m = metrics.evaluate(tr, sc.timestep, plan.normal, sc.half_size, *scenes.workspace(params))
     assert abs(m["peak_force"][0] - plan.peak_force) <= 0.25 * plan.peak_force
     assert not m["contact_lost"][0] and m["halted"][0]
     assert m["peak_force"][1] >= 10 * m["peak_force"][0]

@@ -1,4 +1,4 @@
-"""Hock-Schittkowski problems through `solvers.solve` (DESIGN.md, generic solver contract)."""
+"""Hock-Schittkowski problems through `solvers.solve` (the generic solver contract, docs/method.md)."""
 
 import jax
 
@@ -7,7 +7,6 @@ jax.config.update("jax_enable_x64", True)
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
-
 from hs_problems import INFEASIBLE_PROBLEMS, PROBLEMS  # noqa: E402
 
 

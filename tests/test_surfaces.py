@@ -4,7 +4,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxto import surfaces
+from jaxto.problem import surfaces
 
 
 def _polygon_distance(poly, p):

@@ -6,8 +6,8 @@ import sys
 
 import pytest
 
-from jaxto import scenario
-from jaxto.sweep import parse_values
+from jaxto.planning.sweep import parse_values
+from jaxto.problem import scenario
 
 
 def run(*args, cache):

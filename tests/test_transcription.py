@@ -4,8 +4,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxto import scenario
-from jaxto.transcription import Transcription
+from jaxto.problem import scenario
+from jaxto.problem.transcription import Transcription
 
 
 @pytest.fixture(scope="module")

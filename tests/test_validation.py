@@ -10,7 +10,8 @@ import jax
 import jax.numpy as jnp
 import pytest
 
-from jaxto import cli, scenario
+from jaxto import cli
+from jaxto.problem import scenario
 
 DELETE = object()
 NAN, INF = math.nan, math.inf

@@ -12,7 +12,7 @@ from pathlib import Path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from jaxto import scenario
+from jaxto.problem import scenario
 
 RAW = [scenario.read("halt"), scenario.read("halt_push")]
 TEXT = [(scenario.importlib.resources.files("jaxto.scenarios") / f"{n}.toml").read_text()

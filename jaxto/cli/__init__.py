@@ -1,0 +1,55 @@
+"""The `jaxto` command: one sub-command per verb module of `jaxto.cli`."""
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+from pathlib import Path
+
+from jaxto.cli.exit_codes import EXIT_BAD_INPUT, EXIT_NOT_CONVERGED, EXIT_OK  # noqa: F401 (re-exported)
+from jaxto.cli.verbs import VERBS
+from jaxto.problem.scenario import ScenarioError
+
+
+def _parser():
+    p = argparse.ArgumentParser(prog="jaxto", description="Impact-aware multi-mode trajectory optimisation.")
+    sub = p.add_subparsers(dest="verb", required=True)
+    modules = {}
+    for verb in VERBS:
+        mod = importlib.import_module(f".{verb}", __package__)
+        mod.add_arguments(sub.add_parser(verb, help=mod.HELP, description=mod.__doc__))
+        modules[verb] = mod
+    return p, modules
+
+
+def enable_compilation_cache():
+    """JAX's persistent compilation cache in a user cache folder, so a second `jaxto` call does not
+    compile again.  ``JAXTO_CACHE_DIR`` moves it; ``JAXTO_CACHE_DIR=off`` disables it."""
+    where = os.environ.get("JAXTO_CACHE_DIR")
+    if where == "off":
+        return None
+    if not where:
+        base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+        where = str(Path(base) / "jaxto" / "jax")
+    import jax
+
+    jax.config.update("jax_compilation_cache_dir", where)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    return where
+
+
+def main(argv=None) -> int:
+    parser, modules = _parser()
+    args = parser.parse_args(argv)
+    enable_compilation_cache()
+    try:
+        return modules[args.verb].run(args)
+    except ScenarioError as e:
+        print(f"jaxto: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

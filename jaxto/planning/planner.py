@@ -1,0 +1,110 @@
+"""The planner: a Transcription of a static Structure solved by the SQP of `solvers`.
+
+Built once per structure (derivative patterns, compiled JAX functions); `solve(params)` then
+plans any task of that structure.
+"""
+from __future__ import annotations
+
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import solvers
+from jaxto.planning.jit_planner import JitPlanner
+from jaxto.planning.plan import Plan, to_plan
+from jaxto.problem import object_models, scenario
+from jaxto.problem.phases import Structure
+from solvers.sqp import SQP
+
+
+class Planner:
+    def __init__(self, structure: Structure, reference_params, options=None):
+        """reference_params: a task of this structure, used to find sparsity and scaling.
+
+        options: those of the SQP, ``qp``: "osqp" (the OSQP library, a Python-driven loop) or "jax"
+        (the whole solve jitted; see `JitPlanner` for jit/vmap from user code), and ``hot_start``
+        (osqp; default True): a solve from the default guess solves its first QP on the working sets
+        that the last converged such solve's first QP settled on (the default guesses of all tasks
+        share their structure) before asking OSQP for a guess: about 2–3× shorter on a neighbouring
+        task, the same optimum to the tolerances (the first QP is nonconvex, so the path may differ).
+        A hot-started solve that does not converge is solved again without.  False: OSQP's guess
+        every time."""
+        self.structure = structure
+        self.tr = object_models.transcription(structure)
+        self.options = dict(options or {})
+        self.qp = self.options.pop("qp", "osqp")
+        self.hot_start = bool(self.options.pop("hot_start", True))
+        self._hot = None                      # Result.hot_start of the last converged solve from the default guess
+        if self.qp not in ("osqp", "jax"):
+            raise ValueError(f"options['qp']: unknown QP back-end {self.qp!r} (available: 'osqp', 'jax')")
+        p = reference_params
+        self.jit = None
+        self._sqp = None                      # the last solve's SQP, whose QP set-ups the next one reuses
+        # bounds and guess from one jitted call with one output: each output of a call costs a transfer
+        self._start_flat = jax.jit(lambda q: jnp.concatenate([*self.tr.bounds(q), self.tr.initial_guess(q)]))
+        if self.qp == "jax":
+            self.jit = JitPlanner(structure, p, self.options)
+            self.nlp = self.jit.nlp
+        else:
+            self.options = {"row_labels": self.tr.row_labels(p), **self.options}
+            guess = self._start(p)[2]
+            self.nlp = self.tr.scaled_nlp(p, guess)
+            # compiled now: a solve whose full steps are all taken never calls it, and a first
+            # backtracking mid-run (a re-plan) would pay its compilation
+            self.nlp.values_np(guess / self.nlp.s_np, p)
+
+    def _start(self, params):
+        """(lower, upper, default guess) of a task as NumPy arrays."""
+        return np.split(np.asarray(self._start_flat(params)), 3)
+
+    @property
+    def hot(self):
+        """The hot start of the next solve from the default guess (the last converged such solve's
+        working sets; None: OSQP's guess).  Assignable: a caller may save one and start later solves
+        from it again (`jaxto.replanning.Planning.restart`)."""
+        return self._hot
+
+    @hot.setter
+    def hot(self, value):
+        self._hot = value
+
+    @classmethod
+    def from_scenario(cls, source, options=None):
+        structure, params = scenario.load(source)
+        return cls(structure, params, options), params
+
+    def solve(self, params, x0=None) -> Plan:
+        """Plan the task `params` from the default initial guess, or from x0 (e.g. a neighbour's plan.x).
+
+        Raises ``ScenarioError`` (a ValueError) when a parameter is out of range.
+        """
+        scenario.check_params(params, self.structure)
+        if self.jit is not None:
+            return self.jit.plan(params, x0)
+        t0 = time.perf_counter()
+        lo, hi, guess = self._start(params)
+        hot = self.hot_start and x0 is None
+        x0 = guess if x0 is None else x0
+        self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=self._sqp)
+        res = solvers.run(self._sqp, x0, self._hot if hot else None)
+        if hot and self._hot is not None and res.status != "converged":
+            # the path is sensitive on hard tasks (OSQP's coarse guesses later on): never lose a solve
+            # to the hot start that OSQP's own guess would converge
+            self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=self._sqp)
+            res = solvers.run(self._sqp, x0)
+        if hot and res.status == "converged" and res.hot_start is not None:
+            self._hot = res.hot_start
+        plan = self.to_plan(res, params)
+        plan.solve_seconds = time.perf_counter() - t0
+        return plan
+
+    def to_plan(self, res, params) -> Plan:
+        return to_plan(self.structure, self.tr, res, params)
+
+
+def plan(source, options=None) -> Plan:
+    """Plan a scenario file or built-in name in one call."""
+    planner, params = Planner.from_scenario(source, options)
+    return planner.solve(params)

@@ -1,0 +1,126 @@
+"""Batch studies: one jitted planner call over values of one task parameter (vmapped, or mapped in lanes)."""
+from __future__ import annotations
+
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.sharding import NamedSharding, PartitionSpec
+
+from jaxto.planning import sharding
+from jaxto.planning.jit_planner import JitPlanner
+from jaxto.problem import scenario
+
+GPU_LANES = 256
+
+
+def parse_values(spec: str) -> np.ndarray:
+    """``START:STOP:COUNT`` → COUNT evenly spaced values (both ends included)."""
+    parts = spec.split(":")
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
+    except ValueError:
+        raise scenario.ScenarioError(f"--values {spec}: expected START:STOP:COUNT, e.g. 0.45:0.85:32") from None
+    if count < 1 or not (np.isfinite(start) and np.isfinite(stop)):
+        raise scenario.ScenarioError(f"--values {spec}: COUNT must be at least 1 and START, STOP finite")
+    return np.linspace(start, stop, count)
+
+
+class Sweep:
+    """The planner of a structure mapped over one dotted parameter key, compiled once (AOT).
+
+    devices: a ``--devices`` value ("all", or a count; None: one device); the batch is sharded
+    over them (`jaxto.sharding`), padded to a multiple of their number.
+
+    lanes: how many tasks each device solves in lockstep (`jax.vmap`), the batch being mapped
+    over in chunks of that many (`lax.map`); 0 or None: all of them at once.  A vmapped
+    `while_loop` runs every member until the slowest converges and both sides of each branch,
+    which a GPU absorbs in parallel but a CPU pays for (about 1.7× per member, measured).  So
+    the default is 1 lane on CPU devices and GPU_LANES elsewhere (1024 `halt` tasks on an H100:
+    75 s all at once, 54 s in 512 lanes, 46 s in 256, 59 s in 128, 67 s in 64)."""
+
+    def __init__(self, planner: JitPlanner, params, key: str, devices=None, lanes=None):
+        check_request(planner.structure, params, key, lanes=lanes)
+        self.planner, self.params, self.key = planner, params, key
+        self.mesh = sharding.mesh(devices)
+        self.devices = sharding.names(self.mesh)
+        if lanes is None:
+            lanes = 1 if self.mesh.devices.flat[0].platform == "cpu" else GPU_LANES
+        self.lanes = lanes
+        one = lambda v: planner.solve(scenario.set_path(params, key, v))   # noqa: E731
+        batched = (jax.vmap(one) if not lanes else
+                   lambda v: jax.lax.map(one, v, batch_size=lanes if lanes > 1 else None))
+        self._fn = jax.jit(sharding.spmd(batched, self.mesh))
+        self._compiled = {}
+
+    def compile(self, n: int) -> float:
+        """Compile for a batch of n (seconds; the persistent cache makes a second process fast)."""
+        n = sharding.padded(n, self.mesh)
+        if n not in self._compiled:
+            t0 = time.perf_counter()
+            arg = jax.ShapeDtypeStruct((n,), jnp.float64, sharding=NamedSharding(self.mesh, PartitionSpec(sharding.AXIS)))
+            self._compiled[n] = self._fn.lower(arg).compile()
+            return time.perf_counter() - t0
+        return 0.0
+
+    def __call__(self, values):
+        """(Solution batch as host arrays in the order of `values`, seconds of the warm batch)."""
+        values = np.asarray(values, dtype=np.float64)
+        self.compile(len(values))
+        fn = self._compiled[sharding.padded(len(values), self.mesh)]
+        t0 = time.perf_counter()
+        sol = jax.block_until_ready(sharding.run(fn, self.mesh, values))
+        return sol, time.perf_counter() - t0
+
+
+def check_request(structure, params, key, values=(), lanes=None):
+    """Bad input, found before a planner is built (seconds of work): the key (naming a near one),
+    ``lanes`` and every swept task's ranges; a ScenarioError names what is wrong."""
+    scenario.get_path(params, key)
+    if lanes is not None and lanes < 0:
+        raise scenario.ScenarioError(f"--lanes: must be 0 (all) or more (got {lanes})")
+    for v in values:
+        scenario.check_params(scenario.set_path(params, key, float(v)), structure)
+
+
+def summary(structure, values, sol, seconds, compile_seconds, devices) -> dict:
+    """The JSON object of `jaxto sweep` (devices: those the batch was sharded over)."""
+    alpha = np.asarray(sol.alpha)
+    return {"values": [float(v) for v in values], "status": sol.status_names,
+            "objective": np.asarray(sol.objective).tolist(),
+            "alpha": {str(st): alpha[:, i].tolist() for i, st in enumerate(structure.stages)},
+            "contact_duration": np.asarray(sol.contact_duration).tolist(),
+            "peak_force": np.asarray(sol.peak_force).tolist(),
+            "iterations": np.asarray(sol.iterations).tolist(),
+            "seconds": seconds, "compile_seconds": compile_seconds,
+            "devices": devices}
+
+
+def plot(result: dict, key: str, path: str):
+    """α per stage, contact duration and peak force against the swept value."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    v = np.asarray(result["values"])
+    ok = np.asarray([s == "converged" for s in result["status"]])
+    fig, ax = plt.subplots(1, 3, figsize=(12, 3.4))
+    for st, a in result["alpha"].items():
+        ax[0].plot(v[ok], np.asarray(a)[ok], "o-", ms=3, label=f"stage {int(st):+d}")
+    ax[0].set_ylabel("α (1/s)")
+    ax[0].legend()
+    ax[1].plot(v[ok], np.asarray(result["contact_duration"])[ok], "o-", ms=3)
+    ax[1].set_ylabel("contact duration (s)")
+    ax[2].plot(v[ok], np.asarray(result["peak_force"])[ok], "o-", ms=3)
+    ax[2].set_ylabel("peak force (N)")
+    for a in ax:
+        a.set_xlabel(key)
+        a.grid(alpha=0.3)
+    if not ok.all():
+        fig.suptitle(f"{(~ok).sum()} of {len(ok)} tasks did not converge (not drawn)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,46 @@
+"""Open loop against closed-loop re-planning under velocity-estimation error (`jaxto experiment --spread`).
+
+For each ε on a grid over ±S, two members run the experiment pipeline in one batch: the open-loop
+plan (planned once for ẏ_fit / (1 + ε), played on its own clock) and a member that plans for the
+same estimate and re-plans at HZ during the approach (its plans made for jaxto.replanning's phantom
+object, within its acceleration reserve). Success is jaxto.robustness's: halted, contact kept, not diverged, and
+a peak force within FORCE_FACTOR × the plan's planned peak (the plan in force at contact). The
+summary also counts the re-plans by SQP status (a re-plan that did not converge is dropped).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from jaxto.studies.pipeline import Member
+from jaxto.studies.robustness import FORCE_FACTOR, epsilons, percentiles
+from sims import estimation
+
+
+def compare(experiment, speed, spread, samples, replan, noise=estimation.NOISE, seed=0, engine="c", log=lambda m: None):
+    """(summary, rows) at one spread: success rates and peak forces of open loop and re-planning."""
+    eps = epsilons(samples, spread)
+    members = [Member("aware", float(e), False) for e in eps] + [Member("aware", float(e), True) for e in eps]
+    out = experiment.pipeline(engine).run(members, speed, noise, replan, seed, log, bar=True)
+    m = experiment.evaluate(out)
+    planned = np.array([p[-1][1].peak_force if p else np.nan for p in out.plans])
+    success = m["success"] & ~m["diverged"] & (m["peak_force"] <= FORCE_FACTOR * planned)
+    n = len(eps)
+    summary = {"speed": float(speed), "spread": float(spread), "samples": int(samples), "replan_hz": float(replan),
+               "noise": float(noise), "engine": engine}
+    rows = {"epsilon": eps}
+    for name, sl in (("open_loop", slice(0, n)), ("replan", slice(n, 2 * n))):
+        summary[name] = {"success_rate": float(np.mean(success[sl])),
+                         "contact_lost_rate": float(np.mean(m["contact_lost"][sl])),
+                         "halted_rate": float(np.mean(m["halted"][sl])), "peak_force": percentiles(m["peak_force"][sl]),
+                         "plans": float(np.mean([len(p) for p in out.plans[sl]]))}
+        rows[name] = {"success": success[sl], "peak_force": m["peak_force"][sl], "contact_lost": m["contact_lost"][sl],
+                      "halted": m["halted"][sl]}
+    replans = [(st, it) for b, t, st, it in out.attempts if b >= n and t > min(t for _, t, _, _ in out.attempts)]
+    statuses = [st for st, _ in replans]
+    summary["replans"] = {"count": len(replans), **{s_: statuses.count(s_) for s_ in sorted(set(statuses))},
+                          "iterations": percentiles([it for _, it in replans]) if replans else None}
+    summary["first_plans"] = {s_: [st for b, t, st, _ in out.attempts if b < n].count(s_)
+                              for s_ in sorted({st for b, _, st, _ in out.attempts if b < n})}
+    ticks = [1e3 * (a + b) / max(m_, 1) for a, b, m_ in out.latency[1:]]
+    summary["replan_ms_per_member"] = percentiles(ticks) if ticks else None
+    return summary, rows

@@ -1,0 +1,262 @@
+"""Robustness to velocity-estimation error (`jaxto robustness`).
+
+Plan for the scenario's (estimated) initial velocity ẏ_est, then simulate true velocities
+ẏ_est (1 + ε) for the impact-aware plan, the impact-agnostic plan and compliance-only. A rollout
+succeeds when the object halted, contact was never lost after the first touch, the rollout did
+not diverge, and the peak force stayed within FORCE_FACTOR × the planned peak (compliance-only:
+× the nominal impact-aware planned peak).
+
+Robust options for the impact-aware plan: ``robust="upper"`` plans for ẏ_est (1 + S);
+``robust="select"`` plans candidates for ẏ_est (1 + e) over the spread (and the nominal and
+upper plans), plays each on a separate, seeded selection sample and keeps the one with the
+highest success rate (ties: the lowest worst-case peak force); ``robust="formulation"`` plans for
+ẏ_est with the scenario's [robust] section set to the interval [1 − S, 1 + S] with scaled limits
+(jaxto.robust: the plan time-scaled to any speed of the interval stays within a_max and f_max).
+The playback (sims.controller PLAYBACKS) applies to both planned methods; compliance-only has no
+plan to re-time.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from jaxto.planning import sharding
+from jaxto.planning.planner import Planner
+from jaxto.problem import scenario
+from jaxto.studies import scenes
+from sims import controller, metrics
+from sims.point import c_engine
+
+METHODS = ("aware", "agnostic", "compliance")
+FORCE_FACTOR = 3.0
+COMPLIANCE_STIFFNESS = 10.0
+SELECTION_SEED = 7919          # the selection sample never reuses the evaluation sample
+ROBUST = ("none", "upper", "select", "formulation")
+
+
+def epsilons(samples, spread, seed=None) -> np.ndarray:
+    """ε over ±spread: an even grid (both ends included), or seeded uniform samples."""
+    if samples < 1:
+        raise scenario.ScenarioError("--samples: must be 1 or more")
+    if not 0.0 <= spread < 1.0:
+        raise scenario.ScenarioError(f"--spread: must be in [0, 1) (got {spread})")
+    if seed is None:
+        return np.linspace(-spread, spread, samples) if samples > 1 else np.zeros(1)
+    return np.random.default_rng(seed).uniform(-spread, spread, samples)
+
+
+def agnostic_planner(source):
+    """The impact-agnostic variant of a scenario (its own default w_T = 1, no [robust] section: the
+    paper's baseline): (planner, params)."""
+    raw = scenario.read(source)
+    raw["method"] = "agnostic"
+    raw.pop("robust", None)
+    raw.get("cost", {}).pop("duration", None)
+    structure, params = scenario.parse(raw)
+    return Planner(structure, params), params
+
+
+def robust_planner(source):
+    """The scenario with a [robust] section over a velocity interval with scaled limits (its other
+    [robust] keys kept): (planner, params); the interval is a parameter, set per spread."""
+    raw = scenario.read(source)
+    raw["robust"] = {**raw.get("robust", {}), "velocity_interval": [1.0, 1.0], "scaled_limits": True}
+    try:
+        structure, params = scenario.parse(raw)
+    except scenario.ScenarioError as e:
+        raise scenario.ScenarioError(f"{source}: {e}") from None
+    return Planner(structure, params), params
+
+
+def with_speed(params, factor):
+    """The task with its initial object velocity scaled by `factor`."""
+    return scenario.set_path(params, "initial.velocity", np.asarray(params["initial"]["velocity"]) * factor)
+
+
+def engine_mesh(kind, devices):
+    """The mesh the rollout batches are sharded over; more than one device needs MJX."""
+    if kind not in ("c", "mjx"):
+        raise scenario.ScenarioError(f"--engine: 'c' or 'mjx' (got {kind!r})")
+    mesh = sharding.mesh(devices)
+    if kind == "c" and mesh.devices.size > 1:
+        raise scenario.ScenarioError(f"--devices {devices}: sharding applies to MJX batches (--engine mjx); "
+                                     "the C engine runs on the host, one rollout at a time")
+    return mesh
+
+
+class Engine:
+    """Batched rollouts → per-rollout metrics, in MuJoCo's C engine or MJX (chunked, with a progress bar).
+
+    devices: a ``--devices`` value ("all", a count; None: one); each MJX chunk is sharded over them."""
+
+    def __init__(self, scene, kind="c", chunk=256, devices=None, bar=True):
+        self.mesh = engine_mesh(kind, devices)
+        self.scene, self.kind, self.chunk, self.bar = scene, kind, sharding.padded(chunk, self.mesh), bar
+        self.devices = sharding.names(self.mesh) if kind == "mjx" else []
+        self._rollouts = {}
+        self.rollouts, self.seconds = 0, 0.0
+
+    def run(self, refs, which, scales, params, playback, desc="rollouts") -> dict:
+        """Metrics of rollouts: refs[which[j]] played with the object's velocity × scales[j]."""
+        from tqdm import tqdm
+
+        sc, n = self.scene, refs[0].normal.astype(np.float64)
+        q0, v0 = zip(*(scenes.initial_state(sc, params, s) for s in scales))
+        q0, v0, which = np.stack(q0), np.stack(v0), np.asarray(which)
+        size = 1 if self.kind == "c" else self.chunk
+        starts = range(0, len(scales), size)
+        parts, t0 = [], time.perf_counter()
+        for a in tqdm(starts, desc=desc, disable=not self.bar or len(scales) < 64, leave=False):
+            idx = np.arange(a, min(a + size, len(scales)))
+            if self.kind == "c":
+                tr = c_engine.run_one(sc, refs[which[a]], q0[a], v0[a], playback)
+                tr = type(tr)(*(x[None] for x in tr))
+            else:
+                tr = self._mjx(refs, which, q0, v0, idx, playback)
+            parts.append(metrics.evaluate(tr, sc.timestep, n, sc.half_size, *scenes.workspace(params)))
+        self.seconds += time.perf_counter() - t0
+        self.rollouts += len(scales)
+        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+    def _mjx(self, refs, which, q0, v0, idx, playback):
+        import jax
+
+        from sims.point.mjx_engine import make_rollout
+        if playback not in self._rollouts:
+            shard = lambda one: sharding.spmd(jax.vmap(one), self.mesh)   # noqa: E731
+            self._rollouts[playback] = make_rollout(self.scene, playback, shard)
+        pad = np.concatenate([idx, np.full(self.chunk - len(idx), idx[-1])])   # one shape: one compilation
+        batch = controller.stack([refs[i] for i in which[pad]])
+        f32 = jax.tree.map(lambda a: np.asarray(a, np.float32), (batch, q0[pad], v0[pad]))   # MJX's dtype
+        tr = sharding.run(self._rollouts[playback], self.mesh, *f32)
+        return type(tr)(*(np.asarray(x, np.float64)[:len(idx)] for x in tr))
+
+
+def percentiles(x) -> dict:
+    x = np.asarray(x, np.float64)
+    return {"p50": float(np.percentile(x, 50)), "p95": float(np.percentile(x, 95)), "max": float(np.max(x))}
+
+
+def outcome(m, limit) -> dict:
+    """Per-rollout success: the sims metrics' success (halted, contact kept, not diverged) and peak ≤ limit."""
+    return {**m, "success": m["success"] & ~m["diverged"] & (m["peak_force"] <= limit)}
+
+
+def summarise(o) -> dict:
+    return {"success_rate": float(np.mean(o["success"])), "contact_lost_rate": float(np.mean(o["contact_lost"])),
+            "halted_rate": float(np.mean(o["halted"])), "diverged_rate": float(np.mean(o["diverged"])),
+            "peak_force": percentiles(o["peak_force"])}
+
+
+class Study:
+    """The plans of one scenario (nominal, agnostic, robust candidates), played over ε samples."""
+
+    def __init__(self, source="halt", engine="c", playback="time", robust="none", candidates=5, hold=0.5,
+                 chunk=256, devices=None, bar=True, log=lambda msg: None, planned=None, robot="floating"):
+        """planned: (planner, params, agnostic plan) already built for `source` (skips planning them).
+        robot: "floating" (the end-effector on slides) or "arm" (the 7-joint arm, sims.arm)."""
+        if playback not in controller.PLAYBACKS:
+            raise scenario.ScenarioError(f"--playback: one of {controller.PLAYBACKS} (got {playback!r})")
+        if robust not in ROBUST:
+            raise scenario.ScenarioError(f"--robust: one of {ROBUST} (got {robust!r})")
+        engine_mesh(engine, devices)                        # bad --engine / --devices before planning
+        if planned is None:
+            ag_planner, ag_params = agnostic_planner(source)
+            planned = (*Planner.from_scenario(source), ag_planner.solve(ag_params))
+        self.planner, self.params, self.agnostic = planned
+        self.playback, self.robust, self.candidates, self.hold, self.log = playback, robust, candidates, hold, log
+        self._plans = {}
+        self._robust = robust_planner(source) if robust == "formulation" else None
+        nominal = self.plan(0.0)
+        log(f"planned: aware {nominal.status}, agnostic {self.agnostic.status}")
+        self.engine = Engine(scenes.scene(nominal, self.params, robot), engine, chunk, devices, bar)
+
+    def plan(self, e):
+        """The impact-aware plan for ẏ_est (1 + e), solved once."""
+        key = round(float(e), 6)
+        if key not in self._plans:
+            self._plans[key] = self.planner.solve(with_speed(self.params, 1.0 + key))
+        return self._plans[key]
+
+    def robust_plan(self, spread):
+        """The plan of the robust formulation over the speed interval [1 − spread, 1 + spread], solved once."""
+        key = ("formulation", round(float(spread), 6))
+        if key not in self._plans:
+            planner, params = self._robust
+            self._plans[key] = planner.solve(scenario.set_path(params, "robust.velocity_interval",
+                                                               np.array([1.0 - key[1], 1.0 + key[1]])))
+        return self._plans[key]
+
+    def candidate_plans(self, spread) -> dict:
+        es = {0.0, spread}
+        if self.robust == "select":
+            es |= set(np.round(np.linspace(-spread, spread, self.candidates), 6).tolist())
+        plans = {e: self.plan(e) for e in sorted(es)}
+        return {e: p for e, p in plans.items() if p.status == "converged" or e == 0.0}
+
+    def references(self, plans, steps):
+        return [scenes.reference(p, self.engine.scene, steps) for p in plans]
+
+    def steps(self, plans, spread):
+        """Physics steps: the longest plan stretched for the slowest object, then `hold` seconds."""
+        end = max(p.time[-1] for p in plans) / (1.0 - spread)
+        return int(np.ceil((end + self.hold) / self.engine.scene.timestep))
+
+    def play(self, plans, eps, steps, playback, desc):
+        """Outcomes of every plan at every ε: dict name → per-rollout metrics (plan-major order)."""
+        refs = self.references(plans, steps)
+        which = np.repeat(np.arange(len(plans)), len(eps))
+        m = self.engine.run(refs, which, np.tile(1.0 + eps, len(plans)), self.params, playback, desc)
+        return [{k: v[i * len(eps):(i + 1) * len(eps)] for k, v in m.items()} for i in range(len(plans))]
+
+    def choose(self, spread, samples, steps):
+        """The robust option's plan and its selection record (None for robust='none')."""
+        if self.robust == "none":
+            return self.plan(0.0), None
+        if self.robust == "upper":
+            return self.plan(spread), {"planned_for": spread}
+        if self.robust == "formulation":
+            return self.robust_plan(spread), {"planned_for": 0.0, "velocity_interval": [1.0 - spread, 1.0 + spread]}
+        cands = self.candidate_plans(spread)
+        sel = epsilons(samples, spread, SELECTION_SEED)
+        outs = self.play(list(cands.values()), sel, steps, self.playback, "selection")
+        scores = {e: (float(np.mean(outcome(o, FORCE_FACTOR * p.peak_force)["success"])), -float(o["peak_force"].max()))
+                  for (e, p), o in zip(cands.items(), outs)}
+        best = max(scores, key=scores.get)
+        return cands[best], {"planned_for": best, "candidates": {f"{e:+.4f}": s[0] for e, s in scores.items()}}
+
+    def run(self, samples, spread, seed=None) -> tuple[dict, dict]:
+        """(summary, per-rollout rows) at one spread; the summary follows the JSON contract."""
+        nominal = self.plan(0.0)
+        eps = epsilons(samples, spread, seed)
+        extra = ([] if self.robust == "none" else [self.robust_plan(spread)] if self.robust == "formulation"
+                 else [self.plan(spread)])
+        steps = self.steps([nominal, self.agnostic, *extra], spread)
+        aware, selection = self.choose(spread, samples, steps)
+        r0, s0 = self.engine.rollouts, self.engine.seconds
+        plans = [aware, self.agnostic] + ([nominal] if aware is not nominal else [])
+        outs = self.play(plans, eps, steps, self.playback, f"±{spread:.0%}")
+        comp = scenes.compliance(self.engine.scene, self.params, COMPLIANCE_STIFFNESS, steps)
+        outs.insert(2, self.engine.run([comp], np.zeros(len(eps), int), 1.0 + eps, self.params, "time", "compliance"))
+        limits = [FORCE_FACTOR * aware.peak_force, FORCE_FACTOR * self.agnostic.peak_force,
+                  FORCE_FACTOR * nominal.peak_force, FORCE_FACTOR * nominal.peak_force]
+        res = [outcome(o, lim) for o, lim in zip(outs, limits)]
+        rate = (self.engine.rollouts - r0) / max(self.engine.seconds - s0, 1e-9)
+        out = {"samples": int(samples), "spread": float(spread), "engine": self.engine.kind,
+               "robot": self.engine.scene.robot, "playback": self.playback, "robust": self.robust,
+               "rollouts_per_second": rate, "devices": self.engine.devices}
+        names = list(METHODS) + (["nominal_aware"] if len(res) == 4 else [])
+        for name, o in zip(names, res):
+            out[name] = summarise(o)
+        for name, p in (("aware", aware), ("agnostic", self.agnostic), ("nominal_aware", nominal)):
+            if name in out:
+                out[name].update(planned_peak_force=p.peak_force, objective=float(p.objective),
+                                 contact_duration=p.contact_duration, plan_status=p.status,
+                                 alpha={str(k): v for k, v in p.alpha.items()},
+                                 max_acceleration=float(np.max(np.abs(p.traj["cdd"]))))
+        if selection is not None:
+            out["selection"] = selection
+            out["robust_gain"] = out["aware"]["success_rate"] - out.get("nominal_aware", out["aware"])["success_rate"]
+        rows = {"epsilon": eps, **{name: o for name, o in zip(names, res)}}
+        return out, rows

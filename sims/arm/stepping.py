@@ -1,0 +1,150 @@
+"""The arm's rollouts in segments (sims.stepping's interface), so that a pipeline can sense, plan and swap references.
+
+`ArmCStepper` (MuJoCo's C engine, one MjData per rollout, float64) and `ArmMjxStepper` (MJX, the
+batch vmapped, float32) run the arm's control loop of sims.arm_rollout (Cartesian impedance at
+200 Hz, the tool's force sensor read at 100 Hz and latching contact, the object's rolling friction),
+carrying each rollout's playback clock from one segment to the next. References are ArmReferences
+(sims.arm.ArmScene.adapt), one row per physics step from t = 0. Rows are recorded after each step
+(sims.rollout.Trace): c is the tip's surface point from the kinematics of the post-step state, ċ its
+velocity (C: MuJoCo's site velocity; MJX: the backward difference of c); `sensed[b]` keeps rollout
+b's 100 Hz sensor readings as (time, n·f on the object).
+"""
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from sims import controller
+from sims.arm import scene as arm
+from sims.arm.rollout import _model, _ticks, apply_friction, c_tick, work_buffers
+from sims.point import c_engine
+from sims.point.stepping import float32_batch
+from sims.trace import Trace
+
+NO = arm.NQ_OBJECT
+
+
+class ArmCStepper:
+    def __init__(self, scene, qpos0, qvel0, playback="time"):
+        """qpos0 (B, nq), qvel0 (B, nv): the batch's initial states (the arm's joints after the object's 3)."""
+        self.scene, self.m, self.playback = scene, _model(scene), playback
+        self.data, self.y_start = [], []
+        for q, v in zip(np.atleast_2d(qpos0), np.atleast_2d(qvel0)):
+            d = mujoco.MjData(self.m)
+            d.qpos[:], d.qvel[:] = q, v
+            self.data.append(d)
+            self.y_start.append(np.array(q[:NO], np.float64))
+        self.clocks = [controller.start_clock(np, 3) for _ in self.data]
+        self.sensed = [[] for _ in self.data]
+        self.work = work_buffers(self.m)
+        self.k = 0
+
+    @property
+    def latched(self):
+        """(B,) contact measured so far (by the tool's sensor)."""
+        return np.array([bool(c.latched) for c in self.clocks])
+
+    def advance(self, refs, steps) -> Trace:
+        """refs: a list of B ArmReferences (or one, shared). Rows (B, steps, ...) of the steps run."""
+        refs = refs if isinstance(refs, (list, tuple)) else [refs] * len(self.data)
+        sc, m = self.scene, self.m
+        site, r, dt = m.site("ft").id, sc.tip_radius, sc.timestep
+        per, every = _ticks(sc)
+        B = len(self.data)
+        out = [np.zeros((B, steps, NO)) for _ in range(4)] + [np.zeros((B, steps))]
+        vel = np.zeros(6)
+        for b, (d, ref) in enumerate(zip(self.data, refs)):
+            n = np.asarray(ref.normal, np.float64)
+            ref = ref._replace(normal=n)
+            for j in range(steps):
+                k = self.k + j
+                if k % per == 0:
+                    self.clocks[b], fs = c_tick(m, d, sc, ref, self.clocks[b], k, self.playback, self.y_start[b],
+                                                (k // per) % every == 0, self.work)
+                    if fs is not None:
+                        self.sensed[b].append((k * dt, fs))
+                apply_friction(sc, d)
+                mujoco.mj_step(m, d)
+                out[4][b, j] = c_engine.contact_normal_force(d, n)
+                mujoco.mj_kinematics(m, d)
+                mujoco.mj_comPos(m, d)
+                mujoco.mj_comVel(m, d)
+                mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, site, vel, 0)
+                out[0][b, j], out[1][b, j] = d.qpos[:NO], d.qvel[:NO]
+                out[2][b, j], out[3][b, j] = d.site_xpos[site] + r * n, vel[3:]
+        self.k += steps
+        return Trace(*out)
+
+
+class ArmMjxStepper:
+    """The same in MJX: one jitted scan over a segment's control ticks (a fixed length), called repeatedly."""
+
+    def __init__(self, scene, qpos0, qvel0, segment, playback="time"):
+        import jax
+        import jax.numpy as jnp
+        from mujoco import mjx
+
+        from sims.arm.rollout import mjx_friction, mjx_tick
+        from sims.trace import contact_normal_force, f32
+
+        per, _ = _ticks(scene)
+        if segment % per:
+            raise ValueError(f"segment ({segment} steps) must be a multiple of the control tick ({per} steps)")
+        self.scene, self.segment, self.k, self._jax, self._jnp = scene, int(segment), 0, jax, jnp
+        m = _model(scene)
+        site, r, dt, ticks = m.site("ft").id, scene.tip_radius, scene.timestep, segment // per
+        with jax.enable_x64(False):
+            mx = f32(mjx.put_model(m))
+            d0 = f32(mjx.make_data(mx))
+            q, v = (jnp.asarray(np.atleast_2d(a), jnp.float32) for a in (qpos0, qvel0))
+            clock0 = f32(controller.start_clock(jnp, 3))
+            self.state = (jax.vmap(lambda a, b: d0.replace(qpos=a, qvel=b))(q, v),
+                          jax.tree.map(lambda a: jnp.broadcast_to(a, (q.shape[0], *a.shape)), clock0), q[:, :NO])
+        self.sensed = [[] for _ in range(q.shape[0])]
+        self._last_c = None
+
+        def one(d, clock, y_start, ref, j0):
+            n = ref.normal
+
+            def tick(carry, j):
+                d, clock = carry
+                d, clock, fs, read = mjx_tick(mx, m, scene, playback, ref, d, clock, j, y_start)
+
+                def physics(d, _):
+                    d = mjx.step(mx, mjx_friction(scene, d))
+                    after = mjx.kinematics(mx, d)
+                    return d, (d.qpos[:NO], d.qvel[:NO], after.site_xpos[site] + r * n, contact_normal_force(d, n))
+
+                d, rows = jax.lax.scan(physics, d, None, length=per)
+                return (d, clock), (rows, fs, read)
+
+            (d, clock), (rows, fs, read) = jax.lax.scan(tick, (d, clock), j0 + jnp.arange(ticks))
+            return d, clock, tuple(a.reshape(-1, *a.shape[2:]) for a in rows), fs, read
+
+        self._seg = jax.jit(jax.vmap(one, in_axes=(0, 0, 0, 0, None)))
+        self._per, self._dt = per, dt
+
+    @property
+    def latched(self):
+        """(B,) contact measured so far (by the tool's sensor)."""
+        return np.asarray(self.state[1].latched)
+
+    def advance(self, refs, steps) -> Trace:
+        """refs: a list of B ArmReferences; steps: a multiple of the segment length."""
+        jax, jnp = self._jax, self._jnp
+        batch = float32_batch(refs, steps, self.segment)
+        parts = []
+        with jax.enable_x64(False):
+            for _ in range(steps // self.segment):
+                d, clock, rows, fs, read = self._seg(*self.state, batch, jnp.int32(self.k // self._per))
+                self.state = (d, clock, self.state[2])
+                j = self.k // self._per + np.arange(self.segment // self._per)
+                for b, (f, r) in enumerate(zip(np.asarray(fs, np.float64), np.asarray(read))):
+                    self.sensed[b].extend(zip(j[r] * self._per * self._dt, f[r]))
+                self.k += self.segment
+                parts.append([np.asarray(a, np.float64) for a in rows])
+        y, yd, c, f = (np.concatenate([p[i] for p in parts], axis=1) for i in range(4))
+        before = c[:, :1] if self._last_c is None else self._last_c
+        self._last_c = c[:, -1:]
+        cd = np.diff(np.concatenate([before, c], axis=1), axis=1) / self._dt
+        return Trace(y, yd, c, cd, f)
