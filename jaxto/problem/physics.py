@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 
 GRAVITY = 9.81
 FRICTION_EPS = 0.01     # m/s, smoothing of the rolling-friction direction
@@ -29,6 +30,12 @@ def tangents(n):
     t1 = jnp.cross(ref, n)
     t1 = t1 / jnp.linalg.norm(t1)
     return jnp.stack([t1, jnp.cross(n, t1)])
+
+
+def pyramid_signs(k):
+    """(2^k, k) NumPy array of every ± combination of k tangent force components: row r gives the
+    facet ``signs[r] · f_t ≤ MU_CONTACT n·f`` of the 2^k-sided friction pyramid."""
+    return np.array(np.meshgrid(*[[-1.0, 1.0]] * k, indexing="ij")).reshape(k, -1).T
 
 
 def contact_point(y, params):

@@ -20,7 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxto.problem import body, guess, physics, surfaces
-from jaxto.problem.transcription import FIELDS, Transcription, _sign_patterns
+from jaxto.problem.transcription import FIELDS, Transcription
 
 
 class RigidTranscription(Transcription):
@@ -140,7 +140,7 @@ class RigidTranscription(Transcription):
         rows += [("pushing force", -fn), ("max force", fn - rob["max_force"])]
         if self.nu > 1:
             ft = jnp.einsum("kti,ki->kt", kin["tangents"][j], f[j])
-            signs = jnp.asarray(_sign_patterns(self.nu - 1))
+            signs = jnp.asarray(physics.pyramid_signs(self.nu - 1))
             rows += [("friction pyramid", ft @ signs.T - physics.MU_CONTACT * fn[:, None])]
         return rows
 

@@ -150,7 +150,7 @@ class Transcription:
         t = physics.tangents(nrm)
         if t.shape[0]:
             ft = f[j] @ t.T                                          # (k, ν-1)
-            signs = jnp.asarray(_sign_patterns(t.shape[0]))          # (2^(ν-1), ν-1)
+            signs = jnp.asarray(physics.pyramid_signs(t.shape[0]))          # (2^(ν-1), ν-1)
             rows += [("friction pyramid", ft @ signs.T - physics.MU_CONTACT * fn[:, None])]
         return rows + robust_approach.ineq_rows(self, z, params)
 
@@ -225,8 +225,3 @@ class Transcription:
         per = jnp.stack([1.0, v0, 1.0, v0, amax, fmag, 10.0 * fmag])
         knots = jnp.broadcast_to(per[None, :, None], (s.n_knots, len(FIELDS), nu)).ravel()
         return jnp.concatenate([knots, jnp.full(s.n_phases, 0.05), jnp.full(len(s.stages), 5.0)])
-
-
-def _sign_patterns(k):
-    """All ± combinations of k tangent components: the facets of a 2^k-sided pyramid."""
-    return np.array(np.meshgrid(*[[-1.0, 1.0]] * k, indexing="ij")).reshape(k, -1).T
