@@ -13,7 +13,7 @@ from jaxto.problem import robust_approach, scenario
 from jaxto.problem.transcription import Transcription
 
 SECTION = {"max_advance": 0.0, "velocity_interval": [0.9, 1.2], "scaled_limits": True}
-RELAXED = {"robust_approach.max_advance": 100.0, "robust_approach.velocity_interval": np.array([1.0, 1.0])}   # the canonical problem
+RELAXED = {"robust.max_advance": 100.0, "robust.velocity_interval": np.array([1.0, 1.0])}   # the canonical problem
 
 
 def small(section=None):
@@ -84,7 +84,7 @@ def test_a_restriction_cannot_improve_the_optimum(plans):
     assert nominal.status == "converged"
     assert np.min(away_speed(nominal)[:5]) < -0.1          # the canonical optimum rushes toward the object
     assert robust_plan.objective >= nominal.objective + 1e-3  # the robust rows are active: strictly worse
-    for key, value in (("robust_approach.max_advance", 0.1), ("robust_approach.velocity_interval", np.array([0.9, 1.1]))):
+    for key, value in (("robust.max_advance", 0.1), ("robust.velocity_interval", np.array([0.9, 1.1]))):
         eased = planner.solve(scenario.set_path(params, key, value))    # a looser restriction: between the two
         assert eased.status == "converged"
         assert nominal.objective - 1e-9 <= eased.objective <= robust_plan.objective + 1e-9
@@ -100,14 +100,14 @@ def test_the_jit_planner_agrees_with_the_osqp_planner(plans):
 
 
 @pytest.mark.parametrize("section, key", [
-    ({"max_advance": -0.1}, "robust_approach.max_advance"),
-    ({"max_advance": True}, "robust_approach.max_advance"),
-    ({"velocity_interval": [1.1, 1.3]}, "robust_approach.velocity_interval"),
-    ({"velocity_interval": [0.9]}, "robust_approach.velocity_interval"),
-    ({"velocity_interval": [0.9, "fast"]}, "robust_approach.velocity_interval.1"),
-    ({"scaled_limits": True}, "robust_approach.scaled_limits"),
-    ({"scaled_limits": "yes", "velocity_interval": [0.9, 1.1]}, "robust_approach.scaled_limits"),
-    ({"no_advance": True}, "robust_approach.no_advance"),
+    ({"max_advance": -0.1}, "robust.max_advance"),
+    ({"max_advance": True}, "robust.max_advance"),
+    ({"velocity_interval": [1.1, 1.3]}, "robust.velocity_interval"),
+    ({"velocity_interval": [0.9]}, "robust.velocity_interval"),
+    ({"velocity_interval": [0.9, "fast"]}, "robust.velocity_interval.1"),
+    ({"scaled_limits": True}, "robust.scaled_limits"),
+    ({"scaled_limits": "yes", "velocity_interval": [0.9, 1.1]}, "robust.scaled_limits"),
+    ({"no_advance": True}, "robust.no_advance"),
 ])
 def test_bad_robust_input_names_the_key(section, key):
     with pytest.raises(scenario.ScenarioError, match=key.replace(".", r"\.")):
@@ -116,7 +116,7 @@ def test_bad_robust_input_names_the_key(section, key):
 
 def test_traced_values_out_of_range_are_caught():
     structure, params = small(SECTION)
-    for key, value in (("robust_approach.velocity_interval", np.array([0.8, 0.9])), ("robust_approach.max_advance", -1.0)):
+    for key, value in (("robust.velocity_interval", np.array([0.8, 0.9])), ("robust.max_advance", -1.0)):
         with pytest.raises(scenario.ScenarioError, match=key.replace(".", r"\.")):
             scenario.check_params(scenario.set_path(params, key, value), structure)
 
@@ -126,4 +126,4 @@ def test_the_cli_exits_2_on_a_bad_robust_section(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text(raw + "\n[robust]\nvelocity_interval = [0.9, 0.95]\n")
     r = subprocess.run([sys.executable, "-m", "jaxto", "plan", str(bad)], capture_output=True, text=True, timeout=300)
-    assert r.returncode == 2 and "robust_approach.velocity_interval" in r.stderr and "Traceback" not in r.stderr
+    assert r.returncode == 2 and "robust.velocity_interval" in r.stderr and "Traceback" not in r.stderr
