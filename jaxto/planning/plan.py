@@ -1,13 +1,12 @@
-"""A solved plan: time grid, knot trajectories, α and the stiffness/damping they imply, and its figures."""
+"""A solved plan: time grid, knot trajectories, α and the stiffness/damping they imply, and its export."""
 from __future__ import annotations
 
-import csv
 import dataclasses
-import io
 import json
 
 import numpy as np
 
+from jaxto import figures
 from jaxto.problem import physics
 from jaxto.problem.phases import CONTACT, Structure
 from jaxto.problem.rigid_transcription import RigidTranscription
@@ -15,16 +14,18 @@ from jaxto.problem.rigid_transcription import RigidTranscription
 
 @dataclasses.dataclass
 class Plan:
+    """One solved task: the solver's outcome and the knot trajectories (SI units: s, m, m/s, N)."""
+
     structure: Structure
     status: str
     objective: float
     iterations: int
-    time: np.ndarray              # (N+1,) knot times
+    time: np.ndarray              # (N+1,) knot times [s]
     traj: dict                    # field → (N+1, ν): y, yd, c, cd, cdd, f, fd
-    dt: np.ndarray                # per phase
-    alpha: dict                   # stage → α
-    normal: np.ndarray            # contact normal n
-    mass: float
+    dt: np.ndarray                # (phases,) knot spacing per phase [s]
+    alpha: dict                   # stage → α [1/s]
+    normal: np.ndarray            # (ν,) contact normal n
+    mass: float                   # the object's mass [kg]
     constraint_violation: float = float("nan")
     kkt_residual: float = float("nan")
     solve_seconds: float = float("nan")
@@ -32,27 +33,32 @@ class Plan:
     info: dict = dataclasses.field(default_factory=dict)   # the solver's (e.g. "blocking" when not converged)
     normals: np.ndarray | None = None   # (N+1, ν) push direction per knot (a rigid body's rotates); None: n
 
-    # --- derived figures ------------------------------------------------------------------
+    # --- derived quantities ---------------------------------------------------------------
     @property
     def in_contact(self) -> np.ndarray:
+        """(N+1,) bool: the knot is in a contact phase."""
         return self.structure.knot_mode == CONTACT
 
     @property
     def normal_force(self) -> np.ndarray:
+        """(N+1,) n·f per knot [N] (a rigid body's n rotates: `normals`)."""
         if self.normals is not None:
             return np.sum(self.traj["f"] * self.normals, axis=-1)
         return self.traj["f"] @ self.normal
 
     @property
     def contact_duration(self) -> float:
+        """Total time of the contact phases [s]."""
         return float(sum(p.knots * h for p, h in zip(self.structure.phases, self.dt) if p.mode == CONTACT))
 
     @property
     def contact_start(self) -> float:
+        """Time of the first contact knot [s]."""
         return float(self.time[np.argmax(self.in_contact)])
 
     @property
     def peak_force(self) -> float:
+        """max n·f over the knots [N]."""
         return float(np.max(self.normal_force))
 
     @property
@@ -71,9 +77,12 @@ class Plan:
 
     @property
     def damping(self) -> np.ndarray:
+        """(N+1,) B = 2 √(M K) per knot [N s/m], NaN where K is."""
         return 2.0 * np.sqrt(self.mass * self.stiffness)
 
     def summary(self) -> dict:
+        """The JSON object of `jaxto plan --json` (less "file"): status, objective, α, K [N/m] per stage,
+        contact start and duration [s], peak force [N], impulse [N s], iterations and residuals."""
         return {"status": self.status, "objective": self.objective,
                 "alpha": {str(k): v for k, v in self.alpha.items()},
                 "stiffness": {str(k): self.mass * v**2 for k, v in self.alpha.items()},
@@ -84,6 +93,8 @@ class Plan:
 
     # --- export ---------------------------------------------------------------------------
     def columns(self) -> dict:
+        """Name → (N+1,) knot column: time, each trajectory component ("y_0", ...), mode, stage,
+        force_normal, stiffness and damping."""
         cols = {"time": self.time}
         for name in self.traj:
             for j in range(self.traj[name].shape[1]):
@@ -93,25 +104,22 @@ class Plan:
         return cols
 
     def to_json(self) -> str:
+        """`summary` with the phases' dt and every knot column (`columns`) as lists, as JSON text."""
         d = self.summary()
         d["dt"] = list(map(float, self.dt))
         d["knots"] = {k: np.asarray(v).tolist() for k, v in self.columns().items()}
         return json.dumps(d, allow_nan=True)
 
     def to_csv(self) -> str:
-        cols = self.columns()
-        buf = io.StringIO()
-        w = csv.writer(buf)
-        w.writerow(cols)
-        w.writerows(zip(*(np.asarray(v).tolist() for v in cols.values())))
-        return buf.getvalue()
+        """The knot columns (`columns`) as CSV text, values unrounded."""
+        return figures.csv_text(self.columns())
 
     def save(self, path: str):
-        """Write the plan as .json, .csv or .npz (by the file's extension)."""
-        if path.endswith(".json"):
-            open(path, "w").write(self.to_json())
-        elif path.endswith(".csv"):
-            open(path, "w").write(self.to_csv())
+        """Write the plan as .json (`to_json`), .csv (`to_csv`) or .npz (dt, alpha, stages and the
+        columns) by the file's extension; another extension raises ValueError."""
+        if path.endswith((".json", ".csv")):
+            with open(path, "w") as fh:
+                fh.write(self.to_json() if path.endswith(".json") else self.to_csv())
         elif path.endswith(".npz"):
             np.savez(path, dt=self.dt, alpha=np.array(list(self.alpha.values())),
                      stages=np.array(list(self.alpha.keys())), **self.columns())
@@ -133,7 +141,7 @@ class Plan:
 
 
 def to_plan(structure: Structure, tr, res, params) -> Plan:
-    """The Plan of a solver Result."""
+    """The Plan of a solver Result `res` of the transcription `tr` of `structure`, for the task `params`."""
     z = {k: np.asarray(v) for k, v in tr.unpack(np.asarray(res.x)).items()}
     s = structure
     t = np.concatenate([[0.0], np.cumsum(z["dt"][s.segment_phase])])

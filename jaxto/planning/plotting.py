@@ -1,17 +1,16 @@
-"""Figures of a plan (matplotlib, headless)."""
+"""The figure of a plan: positions along the contact normal, planned force and stiffness over time."""
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from jaxto import figures
 
 
 def plot_plan(plan, path, title=""):
-    """Positions along the contact normal, planned force and stiffness over time."""
+    """Draw `plan` (a Plan) to the PNG `path`: object and end-effector positions along the motion [m],
+    planned normal force [N] and stiffness [N/m] against time [s], the contact shaded; `title` heads it."""
     t, n = plan.time, -plan.normal
-    fig, ax = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True)
+    fig, ax = figures.subplots(3, 1, figsize=(7, 7.5), sharex=True)
     ax[0].plot(t, plan.traj["y"] @ n, label="object y (centre)")
     ax[0].plot(t, plan.traj["c"] @ n, label="end-effector c")
     ax[0].set_ylabel("position along motion [m]")
@@ -26,6 +25,4 @@ def plot_plan(plan, path, title=""):
     ax[0].legend(loc="best")
     alphas = ", ".join(f"α{int(k):+d} = {v:.3f}" for k, v in plan.alpha.items())
     fig.suptitle(f"{title}  J = {plan.objective:.4f}  {alphas}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    figures.save(fig, path)

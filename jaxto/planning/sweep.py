@@ -8,11 +8,12 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import NamedSharding, PartitionSpec
 
+from jaxto import figures
 from jaxto.planning import sharding
 from jaxto.planning.jit_planner import JitPlanner
 from jaxto.problem import scenario
 
-GPU_LANES = 256
+GPU_LANES = 256      # lanes per non-CPU device by default (docs/benchmarks.md: the batch against lanes)
 
 
 def parse_values(spec: str) -> np.ndarray:
@@ -32,15 +33,16 @@ def parse_values(spec: str) -> np.ndarray:
 class Sweep:
     """The planner of a structure mapped over one dotted parameter key, compiled once (AOT).
 
+    planner: a JitPlanner of the structure; params: the scenario's task (the values not swept);
+    key: the dotted parameter path swept (``initial.velocity.1``), one float per task.
+
     devices: a ``--devices`` value ("all", or a count; None: one device); the batch is sharded
-    over them (`jaxto.sharding`), padded to a multiple of their number.
+    over them (`jaxto.planning.sharding`), padded to a multiple of their number.
 
     lanes: how many tasks each device solves in lockstep (`jax.vmap`), the batch being mapped
-    over in chunks of that many (`lax.map`); 0 or None: all of them at once.  A vmapped
-    `while_loop` runs every member until the slowest converges and both sides of each branch,
-    which a GPU absorbs in parallel but a CPU pays for (about 1.7× per member, measured).  So
-    the default is 1 lane on CPU devices and GPU_LANES elsewhere (1024 `halt` tasks on an H100:
-    75 s all at once, 54 s in 512 lanes, 46 s in 256, 59 s in 128, 67 s in 64)."""
+    over in chunks of that many (`lax.map`); 0: all of them at once; None: 1 on CPU devices and
+    GPU_LANES elsewhere.  A vmapped `while_loop` runs every member until the slowest converges and
+    both sides of each branch, which a GPU absorbs in parallel but a CPU pays for."""
 
     def __init__(self, planner: JitPlanner, params, key: str, devices=None, lanes=None):
         check_request(planner.structure, params, key, lanes=lanes)
@@ -100,14 +102,11 @@ def summary(structure, values, sol, seconds, compile_seconds, devices) -> dict:
 
 
 def plot(result: dict, key: str, path: str):
-    """α per stage, contact duration and peak force against the swept value."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    """Draw α per stage [1/s], contact duration [s] and peak force [N] against the swept value, the
+    converged tasks only, to the PNG `path`; result: `summary`'s dict; key: the swept parameter (the x label)."""
     v = np.asarray(result["values"])
     ok = np.asarray([s == "converged" for s in result["status"]])
-    fig, ax = plt.subplots(1, 3, figsize=(12, 3.4))
+    fig, ax = figures.subplots(1, 3, figsize=(12, 3.4))
     for st, a in result["alpha"].items():
         ax[0].plot(v[ok], np.asarray(a)[ok], "o-", ms=3, label=f"stage {int(st):+d}")
     ax[0].set_ylabel("α (1/s)")
@@ -121,6 +120,4 @@ def plot(result: dict, key: str, path: str):
         a.grid(alpha=0.3)
     if not ok.all():
         fig.suptitle(f"{(~ok).sum()} of {len(ok)} tasks did not converge (not drawn)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    figures.save(fig, path)

@@ -1,40 +1,30 @@
 """Figures and CSV of `jaxto experiment --out DIR`: the paper's experiment plots, and the open/closed-loop curves."""
 from __future__ import annotations
 
-import csv
-import json
 import os
 
 import numpy as np
 
-
-def _csv(path, cols):
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        w.writerows(zip(*(np.asarray(v).tolist() for v in cols.values())))
+from jaxto import figures
+from jaxto.studies.baselines import COMPLIANCE_STIFFNESS
 
 
 def write_runs(out, runs):
-    """runs: [(summary, curves)] of `Experiment.run`. force.png (every speed), positions.png (the fastest)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    """Create the folder `out` and write experiment_{speed}.csv per run, summary.json, force.png (every
+    speed) and positions.png (the fastest) into it; runs: [(summary, curves)] of `Experiment.run`."""
     os.makedirs(out, exist_ok=True)
     for s, c in runs:
         every = int(round(0.01 / (c["time"][1] - c["time"][0])))       # the force sensor at 100 Hz
-        _csv(os.path.join(out, f"experiment_{s['speed']:.2f}.csv"),
-             {"time": c["time"], "force": c["force"], "baseline_force": c["baseline_force"],
-              "planned_force": c["planned_force"], "object_face": c["object_face"], "ee": c["ee"],
-              "sensor_100hz": np.isin(np.arange(len(c["time"])), np.arange(every - 1, len(c["time"]), every))})
-    with open(os.path.join(out, "summary.json"), "w") as fh:
-        json.dump([s for s, _ in runs], fh, indent=1)
-    fig, axes = plt.subplots(1, len(runs), figsize=(5.5 * len(runs), 3.6), squeeze=False)
+        figures.write_csv(os.path.join(out, f"experiment_{s['speed']:.2f}.csv"),
+                          {"time": c["time"], "force": c["force"], "baseline_force": c["baseline_force"],
+                           "planned_force": c["planned_force"], "object_face": c["object_face"], "ee": c["ee"],
+                           "sensor_100hz": np.isin(np.arange(len(c["time"])), np.arange(every - 1, len(c["time"]), every))})
+    figures.write_json(os.path.join(out, "summary.json"), [s for s, _ in runs])
+    fig, axes = figures.subplots(1, len(runs), figsize=(5.5 * len(runs), 3.6), squeeze=False)
     for ax, (s, c) in zip(axes[0], runs):
         every = int(round(0.01 / (c["time"][1] - c["time"][0])))
         t, k = c["time"], slice(every - 1, None, every)
-        ax.plot(t[k], c["baseline_force"][k], color="tab:red", lw=1, label=f"compliance K = 10 (peak {s['baseline_peak_force']:.0f} N)")
+        ax.plot(t[k], c["baseline_force"][k], color="tab:red", lw=1, label=f"compliance K = {COMPLIANCE_STIFFNESS:g} (peak {s['baseline_peak_force']:.0f} N)")
         ax.plot(t[k], c["force"][k], color="tab:blue", lw=1.5, label=f"impact-aware (peak {s['peak_force']:.0f} N)")
         ax.plot(t, c["planned_force"], color="k", ls="--", lw=1, label="planned")
         ax.set_yscale("symlog", linthresh=20)
@@ -43,34 +33,29 @@ def write_runs(out, runs):
         ax.set(xlabel="time [s]", ylabel="contact force [N] (100 Hz samples)",
                title=f"{s['speed']:.2f} m/s" + (f", re-planning {s['replan_hz']:g} Hz" if s["replan_hz"] else ", open loop"))
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(os.path.join(out, "force.png"), dpi=120)
+    figures.save(fig, os.path.join(out, "force.png"))
     s, c = max(runs, key=lambda r: r[0]["speed"])
-    fig, ax = plt.subplots(figsize=(6, 3.6))
+    fig, ax = figures.subplots(figsize=(6, 3.6))
     ax.plot(c["time"], c["object_face"], label="object (face)")
     ax.plot(c["time"], c["ee"], label="end-effector")
     ax.plot(c["sample_time"], c["sample_object"] + (c["object_face"][0] - c["object"][0]), ".", ms=2,
             color="gray", label="tracked (100 Hz, face)")
     ax.set(xlabel="time [s]", ylabel="position along the motion [m]", title=f"positions at {s['speed']:.2f} m/s")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(os.path.join(out, "positions.png"), dpi=120)
-    plt.close("all")
+    figures.save(fig, os.path.join(out, "positions.png"))
 
 
 def write_study(out, summaries, rows):
-    """success.png: success and peak force against ε (the widest spread), and success against the spread."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """Create the folder `out` and write study.json, study_{spread}.csv per spread and replan.png (peak
+    force and success against ε at the last spread, success rate against the spread) into it.
 
+    summaries, rows: `experiment_study.compare`'s (summary, rows) per spread."""
     os.makedirs(out, exist_ok=True)
-    with open(os.path.join(out, "study.json"), "w") as fh:
-        json.dump(summaries, fh, indent=1)
+    figures.write_json(os.path.join(out, "study.json"), summaries)
     for s, r in zip(summaries, rows):
-        _csv(os.path.join(out, f"study_{s['spread']:.2f}.csv"),
-             {"epsilon": r["epsilon"], **{f"{m}_{k}": r[m][k] for m in ("open_loop", "replan") for k in r[m]}})
-    fig, axes = plt.subplots(1, 3, figsize=(15, 3.6))
+        figures.write_csv(os.path.join(out, f"study_{s['spread']:.2f}.csv"),
+                          {"epsilon": r["epsilon"], **{f"{m}_{k}": r[m][k] for m in ("open_loop", "replan") for k in r[m]}})
+    fig, axes = figures.subplots(1, 3, figsize=(15, 3.6))
     r, s = rows[-1], summaries[-1]
     for m, color in (("open_loop", "tab:red"), ("replan", "tab:blue")):
         axes[0].plot(r["epsilon"], r[m]["peak_force"], "o-", ms=3, color=color, label=m.replace("_", " "))
@@ -83,6 +68,4 @@ def write_study(out, summaries, rows):
     axes[2].set(xlabel="spread S (ε over ±S)", ylabel="success rate", ylim=(-0.05, 1.05))
     for ax in axes:
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(os.path.join(out, "replan.png"), dpi=120)
-    plt.close("all")
+    figures.save(fig, os.path.join(out, "replan.png"))

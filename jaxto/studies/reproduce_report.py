@@ -1,47 +1,40 @@
 """What `jaxto reproduce` writes: summary.json, CSV data (the paper's column names), PNG figures, REPORT.md."""
 from __future__ import annotations
 
-import csv
-import json
 import os
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-DPI = 80
-
-
-def write_csv(path, columns: dict):
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(columns)
-        w.writerows(zip(*(np.round(np.asarray(v, np.float64), 6).tolist() for v in columns.values())))
+from jaxto import figures
 
 
 def compliance_figure(out, summary, curves):
+    """compliance.png and compliance_k{K}.csv (time [s], force [N]) per stiffness, in the folder `out`.
+
+    summary: `reproduce.compliance`'s summary (stiffness [N/m], peak_force [N] per run); curves: its
+    curves, time (T,) [s] and force (K, T) [N]."""
     t, f = curves["time"], curves["force"]
     hit = t[np.argmax(f[0] > 0.1)]
-    fig, ax = plt.subplots(figsize=(6, 3.2))
+    fig, ax = figures.subplots(figsize=(6, 3.2))
     for k, fk, peak in zip(summary["stiffness"], f, summary["peak_force"]):
         ax.plot((t - hit) * 1e3, fk, label=f"K = {k:g} N/m (peak {peak:.0f} N)")
-        write_csv(os.path.join(out, f"compliance_k{k:g}.csv"), {"time": t, "force": fk})
+        figures.write_csv(os.path.join(out, f"compliance_k{k:g}.csv"), {"time": t, "force": fk}, figures.DECIMALS)
     ax.set_xlim(-5, 20)
     ax.set(xlabel="time from impact [ms]", ylabel="contact force [N]", title="compliance-only, 20 kg at 0.65 m/s")
     ax.grid(alpha=0.3), ax.legend()
-    _save(fig, out, "compliance.png")
+    figures.save(fig, os.path.join(out, "compliance.png"))
 
 
 def impact_figure(out, summary, curves):
+    """aware_vs_agnostic.png and {aware,agnostic}.csv (time [s], force_plan and force_measured [N],
+    pos_error [m]) in the folder `out`; summary and curves: `reproduce.aware_vs_agnostic`'s."""
     t = curves["time"]
-    fig, ax = plt.subplots(3, 1, figsize=(6.5, 7.5))
+    fig, ax = figures.subplots(3, 1, figsize=(6.5, 7.5))
     for name, color in (("agnostic", "C3"), ("aware", "C0")):
         c = curves[name]
         ax[0].plot(t, c["pos_error"] * 100, color=color, label=f"impact-{name}")
-        write_csv(os.path.join(out, f"{name}.csv"), {"time": t, "force_plan": c["force_plan"],
-                                                    "force_measured": c["force_measured"], "pos_error": c["pos_error"]})
+        figures.write_csv(os.path.join(out, f"{name}.csv"), {"time": t, "force_plan": c["force_plan"],
+                          "force_measured": c["force_measured"], "pos_error": c["pos_error"]}, figures.DECIMALS)
     ax[0].set(ylabel="end-effector–object\ndistance [cm]", ylim=(-1, 40))
     for a, name in zip(ax[1:], ("agnostic", "aware")):
         c, s = curves[name], summary[name]
@@ -52,12 +45,14 @@ def impact_figure(out, summary, curves):
     ax[-1].set_xlabel("time [s]")
     for a in ax:
         a.grid(alpha=0.3), a.legend(fontsize=8)
-    _save(fig, out, "aware_vs_agnostic.png")
+    figures.save(fig, os.path.join(out, "aware_vs_agnostic.png"))
 
 
 def halt_push_figure(out, summary, curves):
+    """halt_push.png and halt_push_ws{y_hi}.csv / halt_push_goal{y*}.csv (the plan's time [s] and
+    normal force [N]) in the folder `out`; summary and curves: `reproduce.halt_push`'s."""
     plans, nw, t_sim = curves["plans"], curves["nw"], curves["time"]
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.6), sharey=True)
+    fig, ax = figures.subplots(1, 2, figsize=(10, 3.6), sharey=True)
     groups = ((ax[0], plans[:nw], curves["measured"][:nw], summary["halt_push"], "workspace", "y_hi = {:g} m", "halt_push_ws{:g}.csv"),
               (ax[1], plans[nw:], curves["measured"][nw:], summary["halt_push_goal"], "desired_position", "y* = {:g} m", "halt_push_goal{:g}.csv"))
     for a, ps, measured, s, key, label, fname in groups:
@@ -66,21 +61,18 @@ def halt_push_figure(out, summary, curves):
             line, = a.plot(p.time - t0, p.normal_force, marker=".", ms=3,
                            label=f"{label.format(v)}: α−1 = {am:.2f}, α+1 = {ap:.1f}")
             a.plot(t_sim - t0, f, color=line.get_color(), lw=0.8, alpha=0.6)
-            write_csv(os.path.join(out, fname.format(v)), {"time": p.time, "force": p.normal_force})
+            figures.write_csv(os.path.join(out, fname.format(v)), {"time": p.time, "force": p.normal_force},
+                              figures.DECIMALS)
         a.set(xlabel="time from first contact [s]")
         a.grid(alpha=0.3), a.legend(fontsize=7)
     ax[0].set(ylabel="force n·f [N] (dots: planned, line: MJX)", title="halt_push, y* = 0.25 m")
     ax[1].set(title="halt_push, workspace up to 1.0 m")
-    _save(fig, out, "halt_push.png")
-
-
-def _save(fig, out, name):
-    fig.tight_layout()
-    fig.savefig(os.path.join(out, name), dpi=DPI)
-    plt.close(fig)
+    figures.save(fig, os.path.join(out, "halt_push.png"))
 
 
 def report_md(out, s):
+    """REPORT.md in the folder `out`: the figures and the paper's findings against `s`, the
+    summary.json dict of `jaxto reproduce`."""
     c, aw, ag, hp, hg, xc = s["compliance"], s["aware"], s["agnostic"], s["halt_push"], s["halt_push_goal"], s["cross_check"]
     peaks = ", ".join(f"{p:.0f} N (K = {k:g})" for k, p in zip(c["stiffness"], c["peak_force"]))
     ws = ", ".join(f"{a:.2f} ({w:g} m)" for w, a in zip(hp["workspace"], hp["alpha_deformation"]))
@@ -123,14 +115,18 @@ Played in MJX, the planned peaks {', '.join(f'{p:.1f}' for p in hp['peak_force']
 {', '.join(f'{p:.3f}' for p in hp['object_position_at_plan_end'] + hg['object_position_at_plan_end'])} m when the plans ended
 (goals {', '.join(f'{g:g}' for g in [0.25] * len(hp['workspace']) + hg['desired_position'])} m).
 """
-    open(os.path.join(out, "REPORT.md"), "w").write(text)
+    with open(os.path.join(out, "REPORT.md"), "w") as fh:
+        fh.write(text)
 
 
 def write_all(out, summary, curves):
+    """Create the folder `out` and write the figures, CSV, summary.json and REPORT.md into it.
+
+    summary: the summary.json dict (compliance, aware, agnostic, cross_check, halt_push,
+    halt_push_goal, scene); curves: compliance, impact and halt_push curves of the studies."""
     os.makedirs(out, exist_ok=True)
     compliance_figure(out, summary["compliance"], curves["compliance"])
     impact_figure(out, summary, curves["impact"])
     halt_push_figure(out, summary, curves["halt_push"])
-    with open(os.path.join(out, "summary.json"), "w") as fh:
-        json.dump(summary, fh, indent=1)
+    figures.write_json(os.path.join(out, "summary.json"), summary)
     report_md(out, summary)

@@ -1,13 +1,12 @@
 """What `jaxto robustness --out DIR` writes: per-rollout and per-spread CSV, and PNG figures of them."""
 from __future__ import annotations
 
-import json
 import os
 
 import numpy as np
 
-from jaxto.studies.reproduce_report import DPI, write_csv
-from jaxto.studies.robustness import METHODS
+from jaxto import figures
+from jaxto.studies.baselines import METHODS
 
 COLORS = {"aware": "C0", "agnostic": "C3", "compliance": "C2", "nominal_aware": "C7"}
 LABELS = {"aware": "impact-aware", "agnostic": "impact-agnostic", "compliance": "compliance-only",
@@ -15,11 +14,11 @@ LABELS = {"aware": "impact-aware", "agnostic": "impact-agnostic", "compliance": 
 
 
 def write_all(out, summaries, rows):
-    """summaries: one JSON-contract dict per spread; rows: the per-rollout outcomes of each spread."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """Create the folder `out` and write rollouts.csv, methods.json, spreads.csv, summary.json,
+    epsilon.png (the widest spread) and, with several spreads, spread.png into it.
 
+    summaries: `Study.run`'s summary per spread; rows: its per-rollout outcomes per spread
+    ("epsilon" (S,), and per method name → (S,) arrays)."""
     os.makedirs(out, exist_ok=True)
     names = [m for m in (*METHODS, "nominal_aware") if any(m in s for s in summaries)]
     summaries = [{"nominal_aware": s["aware"], **s} for s in summaries]     # nominal chosen: the same plan
@@ -33,18 +32,17 @@ def write_all(out, summaries, rows):
             cols["epsilon"] += list(r["epsilon"])
             for k in ("peak_force", "success", "contact_lost", "halted", "diverged"):
                 cols[k] += list(np.asarray(r[m][k], np.float64))
-    write_csv(os.path.join(out, "rollouts.csv"), cols)
-    with open(os.path.join(out, "methods.json"), "w") as fh:
-        json.dump(dict(enumerate(names)), fh)
-    write_csv(os.path.join(out, "spreads.csv"), {"spread": [s["spread"] for s in summaries], **{
+    figures.write_csv(os.path.join(out, "rollouts.csv"), cols, figures.DECIMALS)
+    figures.write_json(os.path.join(out, "methods.json"), dict(enumerate(names)), indent=None)
+    figures.write_csv(os.path.join(out, "spreads.csv"), {"spread": [s["spread"] for s in summaries], **{
         f"{m}_{k}": [s[m][k] if k in s[m] else s[m]["peak_force"][k] for s in summaries]
-        for m in names for k in ("success_rate", "contact_lost_rate", "halted_rate", "p50", "p95", "max")}})
-    with open(os.path.join(out, "summary.json"), "w") as fh:
-        json.dump(summaries, fh, indent=1)
+        for m in names for k in ("success_rate", "contact_lost_rate", "halted_rate", "p50", "p95", "max")}},
+        figures.DECIMALS)
+    figures.write_json(os.path.join(out, "summary.json"), summaries)
 
     widest = int(np.argmax([s["spread"] for s in summaries]))
     r = rows[widest]
-    fig, ax = plt.subplots(1, 3, figsize=(13, 3.6))
+    fig, ax = figures.subplots(1, 3, figsize=(13, 3.6))
     order = np.argsort(r["epsilon"])
     for m in names:
         e, o = r["epsilon"][order] * 100, r[m]
@@ -57,11 +55,11 @@ def write_all(out, summaries, rows):
     for a in ax:
         a.grid(alpha=0.3)
     ax[1].legend(fontsize=7)
-    _save(fig, out, "epsilon.png")
+    figures.save(fig, os.path.join(out, "epsilon.png"))
 
     if len(summaries) > 1:
         sp = [s["spread"] * 100 for s in summaries]
-        fig, ax = plt.subplots(1, 2, figsize=(10, 3.6))
+        fig, ax = figures.subplots(1, 2, figsize=(10, 3.6))
         for m in names:
             ax[0].plot(sp, [s[m]["success_rate"] for s in summaries], "o-", color=COLORS[m], label=LABELS[m])
             ax[1].semilogy(sp, [s[m]["peak_force"]["p95"] for s in summaries], "o-", color=COLORS[m], label=LABELS[m])
@@ -71,11 +69,4 @@ def write_all(out, summaries, rows):
         for a in ax:
             a.grid(alpha=0.3)
         ax[0].legend(fontsize=7)
-        _save(fig, out, "spread.png")
-
-
-def _save(fig, out, name):
-    import matplotlib.pyplot as plt
-    fig.tight_layout()
-    fig.savefig(os.path.join(out, name), dpi=DPI)
-    plt.close(fig)
+        figures.save(fig, os.path.join(out, "spread.png"))
