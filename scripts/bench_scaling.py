@@ -4,7 +4,7 @@
 
 Sweep: `halt` over N initial speeds (0.45–0.85 m/s) by `jaxto.sweep.Sweep(devices=d)`, warm time
 of the second call (the first compiles), tasks/s. Robustness batch: R MJX rollouts of the `halt`
-plan over true speeds ±5 % in one chunk (`jaxto.robustness.Engine(devices=d)`), warm, rollouts/s
+plan over true speeds ±5 % in one chunk (`jaxto.studies.robustness.Engine(devices=d)`), warm, rollouts/s
 and physics steps/s. Each count is checked against one device (max |Δ objective|, |Δ peak force|).
 Defaults: N = 1024, R = 4096 on a GPU; N = 16, R = 16 on CPU (force devices there with
 XLA_FLAGS=--xla_force_host_platform_device_count=K). Several hosts: launch it as README, Scale-out.
@@ -31,7 +31,7 @@ from jaxto.planning.jit_planner import JitPlanner
 from jaxto.planning.planner import Planner
 from jaxto.planning.sweep import Sweep
 from jaxto.problem import scenario
-from jaxto.studies import robustness, scenes
+from jaxto.studies import criteria, robustness, scenes
 
 KEY = "initial.velocity.1"
 
@@ -84,7 +84,7 @@ def bench_robustness(counts, r, steps):
         ref = m["peak_force"] if ref is None else ref
         rows.append({"devices": d, "rollouts": r, "steps": steps, "first_call_s": first_s, "seconds": seconds,
                      "rollouts_per_second": r / seconds, "steps_per_second": r * steps / seconds,
-                     "success_rate": float(np.mean(robustness.outcome(m, robustness.FORCE_FACTOR * plan.peak_force)["success"])),
+                     "success_rate": float(np.mean(criteria.outcome(m, criteria.FORCE_FACTOR * plan.peak_force)["success"])),
                      "max_abs_peak_force_diff_vs_1": float(np.max(np.abs(m["peak_force"] - ref)))})
     return rows
 

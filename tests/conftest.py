@@ -29,7 +29,5 @@ def halt_push():
 @pytest.fixture(scope="session")
 def agnostic_plan():
     """The impact-agnostic `halt`: (plan, params)."""
-    from jaxto.planning.planner import Planner
-    from jaxto.studies import reproduce
-    structure, params = reproduce.agnostic_task()
-    return Planner(structure, params).solve(params), params
+    from jaxto.studies import baselines
+    return baselines.agnostic_plan("halt")

@@ -5,19 +5,18 @@ import sys
 
 import numpy as np
 
-from jaxto.studies import reproduce as studies
-from jaxto.studies import reproduce_report
+from jaxto.studies import reproduce, reproduce_report
 
 
 def test_studies_write_the_contract(halt, agnostic_plan, tmp_path):
     _, params, aware = halt
-    sim = studies.Sim(aware, params)
+    sim = reproduce.Sim(aware, params)
     summary, curves = {}, {}
-    summary["compliance"], curves["compliance"] = studies.compliance(sim, params, duration=0.8)
-    impact, curves["impact"] = studies.aware_vs_agnostic(sim, aware, params, hold=0.1, agnostic=agnostic_plan)
+    summary["compliance"], curves["compliance"] = reproduce.compliance(sim, params, duration=0.8)
+    impact, curves["impact"] = reproduce.aware_vs_agnostic(sim, aware, params, hold=0.1, agnostic=agnostic_plan)
     summary["cross_check"] = impact.pop("cross_check")
     summary.update(impact)
-    hp, curves["halt_push"] = studies.halt_push(sim, workspaces=(1.0, 0.9), goals=(0.25, 0.35), hold=0.1)
+    hp, curves["halt_push"] = reproduce.halt_push(sim, workspaces=(1.0, 0.9), goals=(0.25, 0.35), hold=0.1)
     summary.update(hp)
     summary["scene"] = {"timestep": sim.scene.timestep, "solref": list(sim.scene.solref),
                         "ee_mass": sim.scene.ee_mass, "tip_radius": sim.scene.tip_radius}

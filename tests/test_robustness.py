@@ -1,9 +1,9 @@
-"""Robustness to velocity-estimation error: ε sampling, the success definition, the playbacks, the JSON contract."""
+"""Robustness to velocity-estimation error: the playbacks, the JSON contract, the report, bad arguments."""
 import numpy as np
 import pytest
 
 from jaxto import cli
-from jaxto.studies import robustness, scenes
+from jaxto.studies import baselines, criteria, robustness, scenes
 from sims import controller, metrics
 from sims.point import c_engine
 
@@ -26,35 +26,7 @@ def play(study, scale, playback):
     ref = scenes.reference(plan, sc, study.steps([plan], 0.1))
     tr = c_engine.run_one(sc, ref, *scenes.initial_state(sc, study.params, scale), playback)
     m = metrics.evaluate(tr, sc.timestep, plan.normal, sc.half_size, *scenes.workspace(study.params))
-    return robustness.outcome(m, robustness.FORCE_FACTOR * plan.peak_force), tr
-
-
-def test_epsilons_grid_and_seeded_samples():
-    e = robustness.epsilons(5, 0.1)
-    np.testing.assert_allclose(e, [-0.1, -0.05, 0.0, 0.05, 0.1])
-    r = robustness.epsilons(200, 0.2, seed=3)
-    assert np.all(np.abs(r) <= 0.2) and r.std() > 0.05
-    np.testing.assert_array_equal(r, robustness.epsilons(200, 0.2, seed=3))
-    assert not np.array_equal(r, robustness.epsilons(200, 0.2, seed=4))
-    for bad in ((0, 0.1), (3, -0.1), (3, 1.0)):
-        with pytest.raises(robustness.scenario.ScenarioError):
-            robustness.epsilons(*bad)
-
-
-def test_success_needs_halted_contact_kept_bounded_force_and_no_divergence():
-    base = {"success": np.array([True, True, True, False]), "diverged": np.array([False, False, True, False]),
-            "peak_force": np.array([10.0, 31.0, 10.0, 10.0]), "contact_lost": np.zeros(4, bool),
-            "halted": np.array([True, True, True, False])}
-    o = robustness.outcome(base, 30.0)
-    assert o["success"].tolist() == [True, False, False, False]
-    s = robustness.summarise(o)
-    assert s["success_rate"] == 0.25 and s["diverged_rate"] == 0.25 and s["halted_rate"] == 0.75
-
-
-def test_percentiles_are_ordered():
-    x = np.random.default_rng(0).lognormal(3, 1, 101)
-    p = robustness.percentiles(x)
-    assert p["p50"] <= p["p95"] <= p["max"] == x.max()
+    return criteria.outcome(m, criteria.FORCE_FACTOR * plan.peak_force), tr
 
 
 def test_progress_playback_absorbs_a_5_percent_error_the_timed_one_does_not(study):
@@ -89,7 +61,7 @@ def test_json_contract_and_rates(small):
     for key in ("samples", "spread", "rollouts_per_second"):
         assert key in summary
     assert summary["samples"] == 3 and summary["spread"] == 0.05 and summary["rollouts_per_second"] > 0
-    for m in robustness.METHODS:
+    for m in baselines.METHODS:
         s = summary[m]
         for k in ("success_rate", "contact_lost_rate", "halted_rate"):
             assert 0.0 <= s[k] <= 1.0

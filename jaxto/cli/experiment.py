@@ -41,7 +41,7 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from jaxto.studies import experiment, robustness
+    from jaxto.studies import criteria, experiment
     from jaxto.studies.experiment_report import write_runs, write_study
     from jaxto.studies.experiment_study import compare
     from sims.estimation import NOISE
@@ -60,7 +60,7 @@ def run(args) -> int:
         if not args.replan > 0:
             raise ScenarioError("--spread: needs --replan HZ (the closed loop to compare with)")
         for s in args.spread:
-            robustness.epsilons(args.samples, s)
+            criteria.epsilons(args.samples, s)
     t0 = time.perf_counter()
     log = lambda msg: print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)  # noqa: E731
     ex = experiment.Experiment(args.scenario, args.robot, engine, args.friction, args.duration, log)

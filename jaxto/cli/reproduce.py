@@ -27,8 +27,7 @@ def run(args) -> int:
     import os
 
     from jaxto.planning.planner import Planner
-    from jaxto.studies import reproduce as studies
-    from jaxto.studies import reproduce_report
+    from jaxto.studies import reproduce, reproduce_report
 
     if os.path.exists(args.out) and not os.path.isdir(args.out):
         raise ScenarioError(f"--out {args.out}: exists and is not a folder")
@@ -38,18 +37,18 @@ def run(args) -> int:
     aware = planner.solve(params)
     import jax
     engine = args.engine or ("mjx" if args.robot == "floating" or jax.default_backend() != "cpu" else "c")
-    sim = studies.Sim(aware, params, args.robot, engine)
+    sim = reproduce.Sim(aware, params, args.robot, engine)
     log(f"halt planned ({aware.status}); compliance-only")
     summary, curves = {}, {}
-    summary["compliance"], curves["compliance"] = studies.compliance(sim, params)
+    summary["compliance"], curves["compliance"] = reproduce.compliance(sim, params)
     log("impact-agnostic against impact-aware")
-    impact, curves["impact"] = studies.aware_vs_agnostic(sim, aware, params, hold=0.5 if args.quick else 1.5)
+    impact, curves["impact"] = reproduce.aware_vs_agnostic(sim, aware, params, hold=0.5 if args.quick else 1.5)
     summary["cross_check"] = impact.pop("cross_check")
     summary.update(impact)
     log("halt_push sweeps")
     sweep = {} if args.quick else {"workspaces": (1.0, 0.95, 0.9, 0.85, 0.8, 0.75, 0.7),
                                    "goals": (0.25, 0.3, 0.35, 0.4, 0.45)}
-    hp, curves["halt_push"] = studies.halt_push(sim, hold=0.3 if args.quick else 1.0, **sweep)
+    hp, curves["halt_push"] = reproduce.halt_push(sim, hold=0.3 if args.quick else 1.0, **sweep)
     summary.update(hp)
     summary["scene"] = {**dataclasses.asdict(sim.scene), "robot": sim.scene.robot, "engine": engine}
     reproduce_report.write_all(args.out, summary, curves)

@@ -49,7 +49,7 @@ def run(args) -> int:
     import jax
 
     from jaxto.planning import sharding
-    from jaxto.studies import robustness
+    from jaxto.studies import criteria, robustness
 
     sharding.initialize()
     if args.out and os.path.exists(args.out) and not os.path.isdir(args.out):
@@ -57,7 +57,7 @@ def run(args) -> int:
     if args.candidates < 2:
         raise ScenarioError("--candidates: must be 2 or more")
     for s in args.spread:
-        robustness.epsilons(args.samples, s)                      # validate before planning
+        criteria.epsilons(args.samples, s)                        # validate before planning
     gpu = jax.default_backend() != "cpu"
     engine = args.engine or ("mjx" if gpu or sharding.count(args.devices) > 1 else "c")
     chunk = args.chunk or (4096 if gpu else 64)

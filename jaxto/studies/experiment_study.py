@@ -2,17 +2,17 @@
 
 For each ε on a grid over ±S, two members run the experiment pipeline in one batch: the open-loop
 plan (planned once for ẏ_fit / (1 + ε), played on its own clock) and a member that plans for the
-same estimate and re-plans at HZ during the approach (its plans made for jaxto.replanning's phantom
-object, within its acceleration reserve). Success is jaxto.robustness's: halted, contact kept, not diverged, and
-a peak force within FORCE_FACTOR × the plan's planned peak (the plan in force at contact). The
-summary also counts the re-plans by SQP status (a re-plan that did not converge is dropped).
+same estimate and re-plans at HZ during the approach (its plans made for jaxto.studies.pipeline's phantom
+object, within its acceleration reserve). Success is jaxto.studies.criteria's, against the planned peak of
+the plan in force at contact. The summary also counts the re-plans by SQP status (a re-plan that did not
+converge is dropped).
 """
 from __future__ import annotations
 
 import numpy as np
 
+from jaxto.studies.criteria import FORCE_FACTOR, epsilons, outcome, percentiles
 from jaxto.studies.pipeline import Member
-from jaxto.studies.robustness import FORCE_FACTOR, epsilons, percentiles
 from sims import estimation
 
 
@@ -23,7 +23,7 @@ def compare(experiment, speed, spread, samples, replan, noise=estimation.NOISE, 
     out = experiment.pipeline(engine).run(members, speed, noise, replan, seed, log, bar=True)
     m = experiment.evaluate(out)
     planned = np.array([p[-1][1].peak_force if p else np.nan for p in out.plans])
-    success = m["success"] & ~m["diverged"] & (m["peak_force"] <= FORCE_FACTOR * planned)
+    success = outcome(m, FORCE_FACTOR * planned)["success"]
     n = len(eps)
     summary = {"speed": float(speed), "spread": float(spread), "samples": int(samples), "replan_hz": float(replan),
                "noise": float(noise), "engine": engine}

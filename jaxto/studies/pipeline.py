@@ -44,7 +44,7 @@ from jaxto.planning.planner import Planner, to_plan
 from jaxto.problem import scenario
 from jaxto.problem.phases import CONTACT
 from jaxto.studies import scenes
-from jaxto.studies.robustness import COMPLIANCE_STIFFNESS
+from jaxto.studies.baselines import COMPLIANCE_STIFFNESS
 from sims import controller, estimation, stream
 from sims.trace import Trace
 from solvers.result import STATUSES, Result

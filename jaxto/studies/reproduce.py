@@ -10,7 +10,7 @@ import numpy as np
 
 from jaxto.planning.planner import Planner
 from jaxto.problem import scenario
-from jaxto.studies import scenes
+from jaxto.studies import baselines, scenes
 from sims import controller, metrics
 from sims.point import c_engine
 from sims.point.mjx_engine import make_rollout
@@ -56,22 +56,12 @@ def compliance(sim: Sim, params, stiffness=(10.0, 100.0, 1000.0), duration=1.6):
     return summary, {"time": sim.time(steps), "force": tr.force}
 
 
-def agnostic_task():
-    raw = scenario.read("halt")
-    raw["method"] = "agnostic"
-    del raw["cost"]["duration"]          # the agnostic variant's own default, w_T = 1
-    return scenario.parse(raw)
-
-
 def aware_vs_agnostic(sim: Sim, aware, params, hold=1.0, agnostic=None):
     """Play both `halt` plans in MJX; cross-check the aware one in MuJoCo's C engine.
 
-    agnostic: (plan, params) of the impact-agnostic `halt`, planned here when not given.
+    agnostic: (plan, params) of the impact-agnostic `halt` (baselines.agnostic_plan), planned here when not given.
     """
-    if agnostic is None:
-        structure, ag_params = agnostic_task()
-        agnostic = Planner(structure, ag_params).solve(ag_params), ag_params
-    agnostic, ag_params = agnostic
+    agnostic, ag_params = baselines.agnostic_plan("halt") if agnostic is None else agnostic
     sc = sim.scene
     steps = scenes.steps_for([aware, agnostic], sc, hold)
     refs = [scenes.reference(p, sc, steps) for p in (aware, agnostic)]

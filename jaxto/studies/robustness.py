@@ -1,17 +1,15 @@
 """Robustness to velocity-estimation error (`jaxto robustness`).
 
 Plan for the scenario's (estimated) initial velocity ẏ_est, then simulate true velocities
-ẏ_est (1 + ε) for the impact-aware plan, the impact-agnostic plan and compliance-only. A rollout
-succeeds when the object halted, contact was never lost after the first touch, the rollout did
-not diverge, and the peak force stayed within FORCE_FACTOR × the planned peak (compliance-only:
-× the nominal impact-aware planned peak).
+ẏ_est (1 + ε) for the impact-aware plan and its baselines (jaxto.studies.baselines: the
+impact-agnostic plan and compliance-only); success is jaxto.studies.criteria's.
 
 Robust options for the impact-aware plan: ``robust="upper"`` plans for ẏ_est (1 + S);
 ``robust="select"`` plans candidates for ẏ_est (1 + e) over the spread (and the nominal and
 upper plans), plays each on a separate, seeded selection sample and keeps the one with the
 highest success rate (ties: the lowest worst-case peak force); ``robust="formulation"`` plans for
 ẏ_est with the scenario's [robust] section set to the interval [1 − S, 1 + S] with scaled limits
-(jaxto.robust: the plan time-scaled to any speed of the interval stays within a_max and f_max).
+(jaxto.problem.robust_approach: the plan time-scaled to any speed of the interval stays within a_max and f_max).
 The playback (sims.controller PLAYBACKS) applies to both planned methods; compliance-only has no
 plan to re-time.
 """
@@ -24,37 +22,14 @@ import numpy as np
 from jaxto.planning import sharding
 from jaxto.planning.planner import Planner
 from jaxto.problem import scenario
-from jaxto.studies import scenes
+from jaxto.studies import baselines, scenes
+from jaxto.studies.baselines import COMPLIANCE_STIFFNESS, METHODS
+from jaxto.studies.criteria import FORCE_FACTOR, epsilons, outcome, summarise
 from sims import controller, metrics
 from sims.point import c_engine
 
-METHODS = ("aware", "agnostic", "compliance")
-FORCE_FACTOR = 3.0
-COMPLIANCE_STIFFNESS = 10.0
 SELECTION_SEED = 7919          # the selection sample never reuses the evaluation sample
 ROBUST = ("none", "upper", "select", "formulation")
-
-
-def epsilons(samples, spread, seed=None) -> np.ndarray:
-    """ε over ±spread: an even grid (both ends included), or seeded uniform samples."""
-    if samples < 1:
-        raise scenario.ScenarioError("--samples: must be 1 or more")
-    if not 0.0 <= spread < 1.0:
-        raise scenario.ScenarioError(f"--spread: must be in [0, 1) (got {spread})")
-    if seed is None:
-        return np.linspace(-spread, spread, samples) if samples > 1 else np.zeros(1)
-    return np.random.default_rng(seed).uniform(-spread, spread, samples)
-
-
-def agnostic_planner(source):
-    """The impact-agnostic variant of a scenario (its own default w_T = 1, no [robust] section: the
-    paper's baseline): (planner, params)."""
-    raw = scenario.read(source)
-    raw["method"] = "agnostic"
-    raw.pop("robust", None)
-    raw.get("cost", {}).pop("duration", None)
-    structure, params = scenario.parse(raw)
-    return Planner(structure, params), params
 
 
 def robust_planner(source):
@@ -133,22 +108,6 @@ class Engine:
         return type(tr)(*(np.asarray(x, np.float64)[:len(idx)] for x in tr))
 
 
-def percentiles(x) -> dict:
-    x = np.asarray(x, np.float64)
-    return {"p50": float(np.percentile(x, 50)), "p95": float(np.percentile(x, 95)), "max": float(np.max(x))}
-
-
-def outcome(m, limit) -> dict:
-    """Per-rollout success: the sims metrics' success (halted, contact kept, not diverged) and peak ≤ limit."""
-    return {**m, "success": m["success"] & ~m["diverged"] & (m["peak_force"] <= limit)}
-
-
-def summarise(o) -> dict:
-    return {"success_rate": float(np.mean(o["success"])), "contact_lost_rate": float(np.mean(o["contact_lost"])),
-            "halted_rate": float(np.mean(o["halted"])), "diverged_rate": float(np.mean(o["diverged"])),
-            "peak_force": percentiles(o["peak_force"])}
-
-
 class Study:
     """The plans of one scenario (nominal, agnostic, robust candidates), played over ε samples."""
 
@@ -162,8 +121,8 @@ class Study:
             raise scenario.ScenarioError(f"--robust: one of {ROBUST} (got {robust!r})")
         engine_mesh(engine, devices)                        # bad --engine / --devices before planning
         if planned is None:
-            ag_planner, ag_params = agnostic_planner(source)
-            planned = (*Planner.from_scenario(source), ag_planner.solve(ag_params))
+            agnostic, _ = baselines.agnostic_plan(source)
+            planned = (*Planner.from_scenario(source), agnostic)
         self.planner, self.params, self.agnostic = planned
         self.playback, self.robust, self.candidates, self.hold, self.log = playback, robust, candidates, hold, log
         self._plans = {}
