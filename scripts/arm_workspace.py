@@ -3,7 +3,7 @@
     python scripts/arm_workspace.py [SCENARIO] [--speed V] [--acceleration A] [--step S]
 
 Speed and acceleration default to the planned `halt` motion's peaks (|ċ|, |c̈|); the task box is the
-scenario's workspace. Prints one JSON object (sims.workspace.report, the per-y rows included).
+scenario's workspace. Prints one JSON object (sims.arm.workspace.report, the per-y rows included).
 """
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ def main(argv=None):
     a = p.parse_args(argv)
     planner, params = Planner.from_scenario(a.scenario)
     plan = planner.solve(params)
-    sc = scenes.scene(plan, params, "arm")
+    sc = scenes.scene(params, "arm")
     speed = a.speed or float(np.abs(plan.traj["cd"]).max())
     accel = a.acceleration or float(np.abs(plan.traj["cdd"]).max())
     lo, hi = scenes.workspace(params)

@@ -3,7 +3,7 @@
     python scripts/bench_rollouts.py [--sizes 1024 4096 16384] [--steps 2000] [--playback time] [--robot floating|arm] [--json]
 
 MJX: one jitted vmap of `lax.scan` over `mjx.step` with the impedance controller in the scan,
-timed after a compile call. C engine: `sims.c_engine.run_one` (the same controller, a Python
+timed after a compile call. C engine: `sims.rollout(scene, "c")` (the same controller, a Python
 loop per step) on one thread, and on all cores with a process pool. `mujoco.rollout` cannot run
 a feedback controller; it is timed open loop on the controls recorded from a closed-loop C run,
 as an upper bound for the C engine (floating end-effector only). Default sizes: 1024 4096 16384 on GPU,
@@ -34,16 +34,16 @@ def setup(steps, robot="floating"):
     with jax.default_device(jax.devices("cpu")[0]):
         planner, params = Planner.from_scenario("halt")
         plan = planner.solve(params)
-    sc = scenes.scene(plan, params, robot)
+    sc = scenes.scene(params, robot)
     return sc, scenes.reference(plan, sc, steps), scenes.initial_state(sc, params)
 
 
 def bench_mjx(sc, ref, state, size, playback):
     import jax
 
+    import sims
     from sims import controller
-    from sims.point.mjx_engine import make_rollout
-    rollout = make_rollout(sc, playback)
+    rollout = sims.rollout(sc, "mjx", playback)
     refs = controller.stack([ref] * size)
     q0 = np.repeat(state[0][None], size, 0)
     v0 = np.repeat(state[1][None], size, 0) * np.linspace(0.9, 1.1, size, dtype=np.float32)[:, None]
@@ -60,9 +60,10 @@ def _init(sc, ref, state, playback):
 
 
 def _one(scale):
-    from sims.point import c_engine
+    import sims
+    from sims import controller
     q0, v0 = _WORK["state"]
-    tr = c_engine.run_one(_WORK["sc"], _WORK["ref"], q0, v0 * scale, _WORK["playback"])
+    tr = sims.rollout(_WORK["sc"], "c", _WORK["playback"])(controller.stack([_WORK["ref"]]), q0[None], v0[None] * scale)
     return float(tr.force.max())
 
 
@@ -88,7 +89,7 @@ def bench_open_loop(sc, ref, state, n, threads):
     from mujoco import rollout
 
     from sims import controller
-    from sims.point import c_engine
+    from sims.trace import c_normal_force
     m = sc.model()
     d = mujoco.MjData(m)
     d.qpos[:], d.qvel[:] = state
@@ -103,7 +104,7 @@ def bench_open_loop(sc, ref, state, n, threads):
         d.ctrl[:] = ctrl[k]
         mujoco.mj_step(m, d)
         clock = controller.latch(np, "time", ref, clock, (k + 1) * sc.timestep, d.qpos[sc.dim:] + sc.tip_radius * n_,
-                                 c_engine.contact_normal_force(d, n_), sc.timestep)
+                                 c_normal_force(d, n_), sc.timestep)
     d0 = mujoco.MjData(m)
     d0.qpos[:], d0.qvel[:] = state
     x0 = np.zeros(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
@@ -118,6 +119,8 @@ def bench_open_loop(sc, ref, state, n, threads):
 
 def main(argv=None):
     import jax
+
+    from sims.point.scene import Scene
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     gpu = jax.default_backend() != "cpu"
     p.add_argument("--sizes", type=int, nargs="+", default=[1024, 4096, 16384] if gpu else [64])
@@ -143,7 +146,7 @@ def main(argv=None):
     if a.workers > 1:
         n = max(a.c_rollouts, 4 * a.workers)
         add(f"c, {a.workers} processes (closed loop)", n, bench_c(sc, ref, state, n, a.workers, a.playback))
-    if a.robot == "floating":
+    if isinstance(sc, Scene):                          # the point scene's law is a force per step: replayable
         n = max(a.c_rollouts, 8 * a.workers)
         add(f"mujoco.rollout, {a.workers} threads (open loop, recorded controls)", n,
             bench_open_loop(sc, ref, state, n, a.workers))

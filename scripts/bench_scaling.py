@@ -4,7 +4,7 @@
 
 Sweep: `halt` over N initial speeds (0.45–0.85 m/s) by `jaxto.sweep.Sweep(devices=d)`, warm time
 of the second call (the first compiles), tasks/s. Robustness batch: R MJX rollouts of the `halt`
-plan over true speeds ±5 % in one chunk (`jaxto.robustness.Engine(devices=d)`), warm, rollouts/s
+plan over true speeds ±5 % in one chunk (`jaxto.studies.rollouts.Rollouts(devices=d)`), warm, rollouts/s
 and physics steps/s. Each count is checked against one device (max |Δ objective|, |Δ peak force|).
 Defaults: N = 1024, R = 4096 on a GPU; N = 16, R = 16 on CPU (force devices there with
 XLA_FLAGS=--xla_force_host_platform_device_count=K). Several hosts: launch it as README, Scale-out.
@@ -31,7 +31,7 @@ from jaxto.planning.jit_planner import JitPlanner
 from jaxto.planning.planner import Planner
 from jaxto.planning.sweep import Sweep
 from jaxto.problem import scenario
-from jaxto.studies import robustness, scenes
+from jaxto.studies import robustness, rollouts, scenes
 
 KEY = "initial.velocity.1"
 
@@ -71,15 +71,16 @@ def bench_sweep(counts, n):
 def bench_robustness(counts, r, steps):
     planner, params = Planner.from_scenario("halt")
     plan = planner.solve(params)
-    sc = scenes.scene(plan, params)
+    sc = scenes.scene(params)
     steps = steps or scenes.steps_for([plan], sc, hold=0.5)
     refs = [scenes.reference(plan, sc, steps)]
     scales = 1.0 + np.linspace(-0.05, 0.05, r)
     rows, ref = [], None
     for d in counts:
-        engine = robustness.Engine(sc, "mjx", chunk=r, devices=d, bar=False)
+        runner = rollouts.Rollouts(sc, "mjx", chunk=r, devices=d, bar=False)
+        states = scenes.initial_states(sc, [(params, s) for s in scales])
         t0 = time.perf_counter()
-        m, seconds = warm(lambda: engine.run(refs, np.zeros(r, int), scales, params, "time"))
+        m, seconds = warm(lambda: runner.evaluate(refs, np.zeros(r, int), *states, scenes.workspace(params)))
         first_s = time.perf_counter() - t0 - seconds
         ref = m["peak_force"] if ref is None else ref
         rows.append({"devices": d, "rollouts": r, "steps": steps, "first_call_s": first_s, "seconds": seconds,

@@ -22,7 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from jaxto.planning.planner import Planner
-from jaxto.studies.rigid_scenes import replay
+from jaxto.studies.scenes import rigid_replay
 
 KEPT = 1e-3          # m: the largest tip–object gap that counts as contact
 
@@ -37,7 +37,7 @@ def main(argv=None):
     plan = planner.solve(params)
     if plan.status != "converged":
         raise SystemExit(f"the plan did not converge ({plan.status})")
-    sc, (q, qd, gap) = replay(plan, params, a.engine)
+    sc, (q, qd, gap) = rigid_replay(plan, params, a.engine)
     t = np.arange(1, len(gap) + 1) * sc.timestep
     t_contact = plan.time[np.argmax(np.any(plan.traj["f"] != 0, axis=1)) - 1]
     window = (t > t_contact + 0.02) & (t <= plan.time[-1] - 0.02)

@@ -1,4 +1,9 @@
-"""What a rollout records (Trace), and the float32 casts and contact-force read-out shared by the MJX engines."""
+"""What a rollout records (Trace), and what the engines share to record it: the contact force, float32 casts.
+
+The contact force is MuJoCo's contact solution (the constraint force of the one tip–object pair,
+condim 1) projected on the contact normal n, read from MJX data (`mjx_normal_force`) or from
+MuJoCo's C data (`c_normal_force`).
+"""
 from __future__ import annotations
 
 from typing import NamedTuple
@@ -6,6 +11,8 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
+
+from sims import controller
 
 
 class Trace(NamedTuple):
@@ -22,7 +29,21 @@ def f32(tree):
     return jax.tree.map(lambda a: a.astype(jnp.float32) if jnp.issubdtype(a.dtype, jnp.floating) else a, tree)
 
 
-def contact_normal_force(d, normal):
+def f32_batch(refs, steps, segment):
+    """B references stacked in float32 for a segmented MJX advance of `steps` physics steps (a multiple of `segment`)."""
+    if steps % segment:
+        raise ValueError(f"steps ({steps}) must be a multiple of the segment ({segment})")
+    return jax.tree.map(lambda a: jnp.asarray(a, jnp.float32), controller.stack(refs))
+
+
+def mjx_normal_force(d, normal):
     """n·f on the object from MJX's contact solution (one condim-1 pair: one constraint row)."""
     con = d._impl.contact
     return d._impl.efc_force[con.efc_address[0]] * (con.frame[0, 0] @ normal)
+
+
+def c_normal_force(d, normal):
+    """n·f on the object from MuJoCo's contact solution in MjData d (0 when the pair is apart)."""
+    if d.ncon == 0:
+        return 0.0
+    return float(d.efc_force[d.contact.efc_address[0]] * (d.contact.frame[0, :3] @ normal))

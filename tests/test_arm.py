@@ -6,15 +6,14 @@ import pytest
 from jaxto.problem.scenario import ScenarioError
 from jaxto.studies import scenes
 from sims import metrics
-from sims.arm import ik, rollout
-from sims.arm import scene as arm
-from sims.point import c_engine
+from sims.arm import c_engine, ik, lwr
+from sims.arm.scene import ArmScene
 
 
 @pytest.fixture(scope="module")
 def arm_halt(halt):
     _, params, plan = halt
-    sc = scenes.scene(plan, params, "arm")
+    sc = scenes.scene(params, "arm")
     ref = scenes.reference(plan, sc, scenes.steps_for([plan], sc, hold=0.3))
     return sc, params, plan, ref
 
@@ -23,7 +22,7 @@ def arm_halt(halt):
 def aware(arm_halt):
     sc, params, plan, ref = arm_halt
     record = {}
-    tr = rollout.run_one(sc, ref, *scenes.initial_state(sc, params), record=record)
+    tr = c_engine.run_one(sc, ref, *scenes.initial_state(sc, params), record=record)
     m = metrics.evaluate(tr, sc.timestep, plan.normal, sc.half_size, *scenes.workspace(params), planned_force=ref.fn)
     return tr, m, record
 
@@ -34,21 +33,21 @@ def _mujoco_tip(sc, q):
     d = mujoco.MjData(m)
     out = []
     for qi in q:
-        d.qpos[arm.NQ_OBJECT:] = qi
+        d.qpos[lwr.NQ_OBJECT:] = qi
         mujoco.mj_kinematics(m, d)
         out.append(np.concatenate([d.site_xpos[0], d.site_xmat[0].reshape(3, 3)[:, 2]]))
     return np.array(out)
 
 
 def test_forward_kinematics_matches_mujoco():
-    q = np.random.default_rng(0).uniform(-1, 1, (5, 7)) * arm.LIMITS
+    q = np.random.default_rng(0).uniform(-1, 1, (5, 7)) * lwr.LIMITS
     ours = np.array([np.concatenate(ik.fk(qi)) for qi in q])
-    np.testing.assert_allclose(ours, _mujoco_tip(arm.ArmScene(), q), atol=1e-12)
+    np.testing.assert_allclose(ours, _mujoco_tip(ArmScene(), q), atol=1e-12)
 
 
 def test_ik_tracks_the_halt_plan_under_1mm_within_joint_limits(arm_halt):
     sc, _, plan, ref = arm_halt
-    assert np.all(np.abs(ref.q) <= arm.LIMITS)                       # joint limits respected, every row
+    assert np.all(np.abs(ref.q) <= lwr.LIMITS)                       # joint limits respected, every row
     rows = np.arange(0, len(ref.fn), 25)
     tip = _mujoco_tip(sc, ref.q[rows].astype(np.float64))
     target = ref.c[rows] - sc.tip_radius * plan.normal
@@ -59,11 +58,11 @@ def test_ik_tracks_the_halt_plan_under_1mm_within_joint_limits(arm_halt):
     d = mujoco.MjData(m)
     jac = np.zeros((3, m.nv))
     k = rows[len(rows) // 4]
-    d.qpos[arm.NQ_OBJECT:] = ref.q[k]
+    d.qpos[lwr.NQ_OBJECT:] = ref.q[k]
     mujoco.mj_kinematics(m, d)
     mujoco.mj_comPos(m, d)
     mujoco.mj_jacSite(m, d, jac, None, 0)
-    np.testing.assert_allclose(jac[:, arm.NQ_OBJECT:] @ ref.qd[k], ref.cd[k], atol=2e-3)
+    np.testing.assert_allclose(jac[:, lwr.NQ_OBJECT:] @ ref.qd[k], ref.cd[k], atol=2e-3)
 
 
 def test_impact_aware_on_the_arm_tracks_the_plan_keeps_contact_and_halts(arm_halt, aware):
@@ -96,4 +95,4 @@ def test_the_arm_refuses_what_it_cannot_reach_or_play(halt, arm_halt):
     with pytest.raises(ValueError, match="cannot follow"):
         sc.adapt(ref._replace(c=ref.c + np.linspace(0, 2.0, len(ref.fn))[:, None] * np.array([0, 1, 0], np.float32)))
     with pytest.raises(ScenarioError, match="--robot"):
-        scenes.scene(plan, halt[1], "humanoid")
+        scenes.scene(halt[1], "humanoid")

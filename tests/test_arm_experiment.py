@@ -8,7 +8,7 @@ import pytest
 from jaxto import cli
 from jaxto.studies import experiment
 from sims import friction, stream
-from sims.arm import rollout as arm_rollout
+from sims.arm import c_engine
 from sims.arm.scene import ArmScene
 from sims.arm.stepping import ArmCStepper
 
@@ -75,7 +75,7 @@ def test_the_segment_stepper_replays_the_one_shot_rollout(arm_hold):
     ref = ref._replace(**{f: getattr(ref, f)[:600] for f in stream.ROWS})
     q0, v0 = sc.initial_state(0.36 * U, 0.3 * U, 0.5 * U, -U)          # the face meets the held tip after ~0.15 s
     record = {}
-    one = arm_rollout.run_one(sc, ref, q0, v0, record=record)
+    one = c_engine.run_one(sc, ref, q0, v0, record=record)
     st = ArmCStepper(sc, q0[None], v0[None])
     parts = [st.advance([ref], n) for n in (190, 230, 180)]          # segments across control ticks
     y, yd, c, force = (np.concatenate([p[i][0] for p in parts]) for i in (0, 1, 2, 4))

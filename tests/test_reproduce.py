@@ -11,7 +11,7 @@ from jaxto.studies import reproduce_report
 
 def test_studies_write_the_contract(halt, agnostic_plan, tmp_path):
     _, params, aware = halt
-    sim = studies.Sim(aware, params)
+    sim = studies.Sim(params)
     summary, curves = {}, {}
     summary["compliance"], curves["compliance"] = studies.compliance(sim, params, duration=0.8)
     impact, curves["impact"] = studies.aware_vs_agnostic(sim, aware, params, hold=0.1, agnostic=agnostic_plan)

@@ -8,7 +8,7 @@ import pytest
 from jaxto.planning.planner import Planner
 from jaxto.problem import body, object_models, scenario, surfaces
 from jaxto.problem.scenario import ScenarioError
-from jaxto.studies import rigid_scenes
+from jaxto.studies import scenes
 
 
 @pytest.fixture(scope="module")
@@ -110,7 +110,7 @@ def test_rigid_keys_are_validated(change, key):
 def test_off_centre_replay_keeps_contact_and_ends_as_planned(rigid):
     """The C engine replays the off-centre plan (MJX, float32: scripts/replay_offcentre.py)."""
     _, p, plan, _ = rigid
-    sc, (q, qd, gap) = rigid_scenes.replay(plan, p, "c")
+    sc, (q, qd, gap) = scenes.rigid_replay(plan, p, "c")
     t = np.arange(1, len(gap) + 1) * sc.timestep
     t_contact = plan.time[np.argmax(np.any(plan.traj["f"] != 0, axis=1)) - 1]
     window = (t > t_contact + 0.02) & (t <= plan.time[-1])
@@ -126,7 +126,7 @@ def test_the_scene_mesh_of_a_spline_has_the_spline_distance():
     raw["object"] = dict(raw["object"], shape="spline", points=pts.tolist(), contact_point=0.25)
     s, p = scenario.parse(raw)
     plan = type("P", (), {"structure": s})()
-    m = rigid_scenes.scene(plan, p).model()
+    m = scenes.rigid_scene(plan, p).model()
     d = mujoco.MjData(m)
     rng = np.random.default_rng(3)
     for a in rng.uniform(0, 2 * np.pi, 8):

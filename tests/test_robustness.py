@@ -22,7 +22,7 @@ def small(study):
 
 def play(study, scale, playback):
     plan = study.plan(0.0)
-    sc = study.engine.scene
+    sc = study.rollouts.scene
     ref = scenes.reference(plan, sc, study.steps([plan], 0.1))
     tr = c_engine.run_one(sc, ref, *scenes.initial_state(sc, study.params, scale), playback)
     m = metrics.evaluate(tr, sc.timestep, plan.normal, sc.half_size, *scenes.workspace(study.params))
@@ -69,7 +69,7 @@ def test_progress_playback_absorbs_a_5_percent_error_the_timed_one_does_not(stud
 
 def test_time_playback_of_a_clock_reproduces_the_reference_rows(study):
     plan = study.plan(0.0)
-    sc = study.engine.scene
+    sc = study.rollouts.scene
     ref = scenes.reference(plan, sc, 400)
     clock = controller.start_clock(np, 3)
     for k in (0, 17, 399):

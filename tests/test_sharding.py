@@ -2,7 +2,7 @@
 
 XLA_FLAGS must be set before JAX starts, and the suite's JAX already has, so the 4-device case
 runs this file as a script in one subprocess (`child`): a 16-task sweep and a small MJX batch of
-the robustness engine on 4 devices, written to a JSON file; the same on the suite's one device
+the studies' rollouts (jaxto.studies.rollouts) on 4 devices, written to a JSON file; the same on the suite's one device
 runs here meanwhile (two processes: the two compilations of each program overlap).
 """
 import json
@@ -31,10 +31,10 @@ def small_task():
 
 
 def results(count):
-    """A 16-task sweep and a 6-rollout MJX batch of the robustness engine on `count` devices of this process."""
+    """A 16-task sweep and a 6-rollout MJX batch of the studies' rollouts on `count` devices of this process."""
     from jaxto.planning.jit_planner import JitPlanner
     from jaxto.planning.sweep import Sweep, summary
-    from jaxto.studies import robustness
+    from jaxto.studies import rollouts, scenes
     from sims import controller
     from sims.point.scene import Scene
 
@@ -45,8 +45,9 @@ def results(count):
     sc = Scene(dim=3, object_mass=20.0, half_size=0.1)
     n = np.array([0.0, -1.0, 0.0])
     refs = [controller.compliance(halt["initial"]["ee_position"], k, sc.object_mass, n, 1600) for k in (10.0, 100.0)]
-    engine = robustness.Engine(sc, "mjx", chunk=ROLLOUTS, devices=count, bar=False)
-    m = engine.run(refs, np.arange(ROLLOUTS) % 2, 1.0 + np.linspace(-0.1, 0.2, ROLLOUTS), halt, "time")
+    engine = rollouts.Rollouts(sc, "mjx", chunk=ROLLOUTS, devices=count, bar=False)
+    states = scenes.initial_states(sc, [(halt, s) for s in 1.0 + np.linspace(-0.1, 0.2, ROLLOUTS)])
+    m = engine.evaluate(refs, np.arange(ROLLOUTS) % 2, *states, scenes.workspace(halt), "time")
     return {"sweep": {**summary(structure, SWEEP_VALUES, sol, seconds, 0.0, sweep.devices), "x": np.asarray(sol.x).tolist()},
             "rollouts": {k: np.asarray(v, float).tolist() for k, v in m.items()},
             "engine_devices": engine.devices, "chunk": engine.chunk}
@@ -55,12 +56,12 @@ def results(count):
 def child(path):
     """In a process with 4 CPU devices: `results` on all 4, and the C engine refusing 2 → JSON at path."""
     jax.config.update("jax_enable_x64", True)
-    from jaxto.studies import robustness
+    from jaxto.studies import rollouts
     from sims.point.scene import Scene
 
     out = {"available": len(jax.devices()), "4": results(4)}
     try:
-        robustness.Engine(Scene(dim=3, object_mass=20.0, half_size=0.1), "c", devices=2)
+        rollouts.Rollouts(Scene(dim=3, object_mass=20.0, half_size=0.1), "c", devices=2)
     except scenario.ScenarioError as e:
         out["c_engine_error"] = str(e)
     with open(path, "w") as f:

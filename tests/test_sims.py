@@ -14,7 +14,7 @@ from sims.trace import Trace
 @pytest.fixture(scope="session")
 def halt_sim(halt):
     _, params, plan = halt
-    sc = scenes.scene(plan, params)
+    sc = scenes.scene(params)
     return sc, params, plan
 
 

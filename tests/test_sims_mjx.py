@@ -11,7 +11,7 @@ from sims.point.mjx_engine import make_rollout
 @pytest.fixture(scope="module")
 def batch(halt):
     _, params, plan = halt
-    sc = scenes.scene(plan, params)
+    sc = scenes.scene(params)
     steps = scenes.steps_for([plan], sc, hold=0.1)
     refs = [scenes.reference(plan, sc, steps),
             controller.compliance(np.asarray(params["initial"]["ee_position"]), 100.0, sc.object_mass,

@@ -27,7 +27,7 @@ def add_arguments(p):
     p.add_argument("--replan", type=float, default=0.0, metavar="HZ", help="re-plan during the approach at HZ (0: open loop)")
     p.add_argument("--friction", type=float, metavar="MU", help="the object's true rolling friction μ_r (default 0.005)")
     p.add_argument("--robot", default="point",
-                   help="the simulated robot: point (alias floating; the end-effector body of sims.scene) or arm "
+                   help="the simulated robot: point (alias floating; the end-effector body of sims.point) or arm "
                         "(the 7-joint LWR of sims.arm, through IK and its Cartesian impedance controller; C engine)")
     p.add_argument("--engine", choices=("mjx", "c"),
                    help="MJX (default for point runs) or MuJoCo's C engine (default for --spread and for the arm)")

@@ -36,9 +36,8 @@ def run(args) -> int:
     log = lambda msg: print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", flush=True)  # noqa: E731
     planner, params = Planner.from_scenario("halt")
     aware = planner.solve(params)
-    import jax
-    engine = args.engine or ("mjx" if args.robot == "floating" or jax.default_backend() != "cpu" else "c")
-    sim = studies.Sim(aware, params, args.robot, engine)
+    engine = args.engine or studies.default_engine(args.robot)
+    sim = studies.Sim(params, args.robot, engine)
     log(f"halt planned ({aware.status}); compliance-only")
     summary, curves = {}, {}
     summary["compliance"], curves["compliance"] = studies.compliance(sim, params)

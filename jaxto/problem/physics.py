@@ -3,8 +3,10 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-GRAVITY = 9.81
-FRICTION_EPS = 0.01     # m/s, smoothing of the rolling-friction direction
+from sims import friction
+
+GRAVITY = friction.GRAVITY
+FRICTION_EPS = friction.EPS      # m/s, smoothing of the rolling-friction direction
 MU_CONTACT = 0.5        # friction pyramid coefficient at the contact
 
 
@@ -43,11 +45,9 @@ def signed_distance(c, y, params):
 
 
 def object_acceleration(yd, f, in_contact, params):
-    """a = k f / M − μ_r g ẏ / sqrt(|ẏ|² + ε²); broadcasts over leading knot axes."""
+    """a = k f / M − μ_r g ẏ / sqrt(|ẏ|² + ε²) (sims.friction per unit mass); broadcasts over leading knot axes."""
     M = params["object"]["mass"]
-    mu = params["object"]["rolling_friction"]
-    speed = jnp.sqrt(jnp.sum(yd**2, axis=-1, keepdims=True) + FRICTION_EPS**2)
-    return in_contact[..., None] * f / M - mu * GRAVITY * yd / speed
+    return in_contact[..., None] * f / M + friction.force(jnp, yd, params["object"]["rolling_friction"], 1.0)
 
 
 def cdds_rate(f, fdot, alpha, f_desired):

@@ -5,67 +5,34 @@ position is tracked at 100 Hz with noise σ; when the window closes its motion i
 (sims.estimation), the plan is computed for its predicted state (osqp Planner, warm) and streamed at
 200 Hz to the impedance controller; the contact force is recorded. The compliance-only baseline
 (K = 10 N/m, critically damped: the paper's K = 10, λ = 1) runs on the same rollout batch, from the
-same state. `--replan HZ` re-estimates and re-plans during the approach (jaxto.replanning).
+same state. `--replan HZ` re-estimates and re-plans during the approach (jaxto.studies.pipeline).
 
-Robots: `ROBOTS` maps a name to how sims builds its scene and steps it; "point" (alias "floating")
-is the end-effector body of sims.scene; "arm" the 7-joint LWR of sims.arm (C engine by default: its
-MJX stepper compiles and runs slowly on CPU), fed the same Cartesian references through IK
-(ArmScene.adapt), its contact latched from the tool's force sensor at 100 Hz.
+Robots: a sims.robots name picks the scene (jaxto.studies.scenes.scene) and its engines
+(sims.engines): "point" (alias "floating"), the end-effector body of sims.point, MJX by default;
+"arm", the 7-joint LWR of sims.arm (C engine by default: its MJX stepper compiles and runs slowly
+on CPU), fed the same Cartesian references through IK (ArmScene.adapt), its contact latched from
+the tool's force sensor at 100 Hz.
 """
 from __future__ import annotations
 
 import time
-from typing import Callable, NamedTuple
 
 import numpy as np
 
+import sims.engines
 from jaxto.problem import scenario
 from jaxto.studies import scenes
 from jaxto.studies.pipeline import Member, Pipeline, Planning
 from sims import estimation, metrics
-from sims.point import stepping
 
-ENGINES = ("mjx", "c")
 FRICTION = 0.005         # the true rolling-friction coefficient by default (a cart on hard wheels)
 DURATION = 3.0           # s simulated from the window's opening
 PAPER_SPEEDS = (0.66, 0.88)
 
 
-class Robot(NamedTuple):
-    scene: Callable          # (params, rolling_friction) -> scene
-    steppers: dict           # engine -> (scene, qpos0 (B, nq), qvel0 (B, nv), segment) -> stepper; the first: default
-
-
-def _point_scene(params, friction):
-    return scenes.Scene(dim=len(params["initial"]["velocity"]), object_mass=float(params["object"]["mass"]),
-                          half_size=float(params["object"]["half_size"]), rolling_friction=float(friction))
-
-
-def _arm_scene(params, friction):
-    from sims.arm.scene import ArmScene
-    dim = len(params["initial"]["velocity"])
-    if dim != 3:
-        raise scenario.ScenarioError(f"--robot arm: needs dimension = 3 (got {dim})")
-    return ArmScene(object_mass=float(params["object"]["mass"]), half_size=float(params["object"]["half_size"]),
-                    rolling_friction=float(friction))
-
-
-def _arm_c(sc, q, v, seg):
-    from sims.arm.stepping import ArmCStepper
-    return ArmCStepper(sc, q, v)
-
-
-def _arm_mjx(sc, q, v, seg):
-    from sims.arm.stepping import ArmMjxStepper
-    return ArmMjxStepper(sc, q, v, seg)
-
-
-_POINT = Robot(_point_scene, {"mjx": stepping.MjxStepper, "c": lambda sc, q, v, seg: stepping.CStepper(sc, q, v)})
-ROBOTS = {"point": _POINT, "floating": _POINT, "arm": Robot(_arm_scene, {"c": _arm_c, "mjx": _arm_mjx})}
-
-
 def default_engine(robot):
-    return next(iter(ROBOTS[robot].steppers))
+    """The engine a robot (a sims.robots name) runs the experiment in unless told otherwise."""
+    return sims.engines.default_engine(scenes.scene_class(robot))
 
 
 def check(speeds=(), noise=0.0, replan=0.0, friction=0.0, robot="point", engine=None):
@@ -82,15 +49,14 @@ def check(speeds=(), noise=0.0, replan=0.0, friction=0.0, robot="point", engine=
                                      f"{estimation.SENSING_RATE:g} (got {replan})")
     if not (np.isfinite(friction) and friction >= 0):
         raise scenario.ScenarioError(f"--friction: must not be negative (got {friction})")
-    if robot not in ROBOTS:
-        raise scenario.ScenarioError(f"--robot: one of {sorted(ROBOTS)} (got {robot!r})")
+    kind = scenes.scene_class(robot)
     if engine is None:
         return
-    if engine not in ENGINES:
-        raise scenario.ScenarioError(f"--engine: one of {ENGINES} (got {engine!r})")
-    if engine not in ROBOTS[robot].steppers:
+    if engine not in sims.engines.ENGINES:
+        raise scenario.ScenarioError(f"--engine: one of {sims.engines.ENGINES} (got {engine!r})")
+    if engine not in kind.engines:
         raise scenario.ScenarioError(f"--engine {engine}: not available for --robot {robot} "
-                                     f"(one of {sorted(ROBOTS[robot].steppers)})")
+                                     f"(one of {sorted(kind.engines)})")
 
 
 class Experiment:
@@ -98,13 +64,14 @@ class Experiment:
 
     def __init__(self, source="halt", robot="point", engine=None, friction=FRICTION, duration=DURATION,
                  log=lambda m: None, planner=None):
-        """planner: an osqp Planner of the scenario's structure to share (replanning.Planning)."""
-        if engine is None and robot in ROBOTS:
+        """planner: an osqp Planner of the scenario's structure to share (jaxto.studies.pipeline.Planning)."""
+        check(friction=friction, robot=robot)
+        if engine is None:
             engine = default_engine(robot)
-        check(friction=friction, robot=robot, engine=engine)
+        check(robot=robot, engine=engine)
         self.structure, self.params = scenario.load(source)
-        self.robot, self.robot_name, self.engine, self.log = ROBOTS[robot], robot, engine, log
-        self.scene = self.robot.scene(self.params, friction)
+        self.robot, self.engine, self.log = robot, engine, log
+        self.scene = scenes.scene(self.params, robot, rolling_friction=float(friction))
         self.planning = Planning(self.structure, self.params, planner=planner)
         self.pipelines = {}
         self.duration = duration
@@ -121,8 +88,7 @@ class Experiment:
     def pipeline(self, engine=None) -> Pipeline:
         engine = engine or self.engine
         if engine not in self.pipelines:
-            self.pipelines[engine] = Pipeline(self.planning, self.params, self.scene, self.robot.steppers[engine],
-                                              self.duration)
+            self.pipelines[engine] = Pipeline(self.planning, self.params, self.scene, engine, self.duration)
         return self.pipelines[engine]
 
     def evaluate(self, out):
@@ -149,7 +115,7 @@ class Experiment:
                    "plan_status": first.status, "estimated_friction": est.friction, "noise": float(noise),
                    "replan_hz": float(replan), "plans": len(plans),
                    "replan_latency_ms": [1e3 * (a + b) for a, b, _ in out.latency[1:]],
-                   "diverged": bool(m["diverged"][0]), "engine": self.engine, "robot": self.robot_name}
+                   "diverged": bool(m["diverged"][0]), "engine": self.engine, "robot": self.robot}
         if out.sensed is not None:       # the tool's force sensor at 100 Hz (the arm)
             summary["sensor_peak_force"], summary["baseline_sensor_peak_force"] = (
                 float(out.sensed[i][:, 1].max(initial=0.0)) for i in (0, 1))

@@ -39,6 +39,7 @@ import jax.numpy as jnp
 import numpy as np
 from tqdm import tqdm
 
+import sims.engines
 from jaxto.planning.jit_planner import JitPlanner
 from jaxto.planning.planner import Planner, to_plan
 from jaxto.problem import scenario
@@ -209,11 +210,12 @@ class Outcome(NamedTuple):
 
 
 class Pipeline:
-    """Track → estimate → plan → stream (→ re-plan) for a batch of members, on a stepper (sims.stepping)."""
+    """Track → estimate → plan → stream (→ re-plan) for a batch of members, on the scene's stepper (sims.engines.stepper)."""
 
-    def __init__(self, planning: Planning, params, scene, make_stepper, duration=3.0):
-        """make_stepper(scene, qpos0, qvel0, segment): a stepper (sims.stepping interface)."""
-        self.planning, self.params, self.scene, self.make_stepper = planning, params, scene, make_stepper
+    def __init__(self, planning: Planning, params, scene, engine, duration=3.0):
+        """engine: one of the scene's engines (sims.engines), that advances the members' rollouts sample by sample;
+        duration: the simulated time [s]."""
+        self.planning, self.params, self.scene, self.engine = planning, params, scene, engine
         dt = scene.timestep
         self.segment = int(round(1.0 / (estimation.SENSING_RATE * dt)))   # physics steps per sample
         self.steps = int(np.ceil(duration / dt / self.segment)) * self.segment
@@ -233,7 +235,7 @@ class Pipeline:
         sc, dt, seg, T = self.scene, self.scene.timestep, self.segment, self.steps
         B, n, mass = len(members), -self.u, sc.object_mass
         q0, v0 = self.start_state(speed)
-        stepper = self.make_stepper(sc, np.tile(q0, (B, 1)), np.tile(v0, (B, 1)), seg)
+        stepper = sims.engines.stepper(sc, self.engine, np.tile(q0, (B, 1)), np.tile(v0, (B, 1)), seg)
         hold = sc.adapt(stream.hold(self.c0, n, mass, dt, T, ee_mass=sc.ee_mass))     # adapt: the arm's joint rows
         comp = sc.adapt(controller.compliance(self.c0, COMPLIANCE_STIFFNESS, mass, n, T))
         refs = [comp if m.kind == "compliance" else hold for m in members]

@@ -6,37 +6,42 @@ desired positions. Each study returns plain data: a summary dict and the curves 
 """
 from __future__ import annotations
 
+import jax
 import numpy as np
 
+import sims.engines
 from jaxto.planning.planner import Planner
 from jaxto.problem import scenario
 from jaxto.studies import scenes
-from sims import controller, metrics
-from sims.point import c_engine
-from sims.point.mjx_engine import make_rollout
+from jaxto.studies.rollouts import Rollouts
+from sims import metrics
 from sims.trace import Trace
 
 
-class Sim:
-    """One MJX rollout function for a scene (compiled once per batch shape), or MuJoCo's C engine one by one.
+def default_engine(robot):
+    """The engine the studies play on `robot` (a sims.robots name) unless told otherwise: MJX on an accelerator,
+    the robot's own default (sims.engines.default_engine) on a CPU."""
+    return "mjx" if jax.default_backend() != "cpu" else sims.engines.default_engine(scenes.scene_class(robot))
 
-    robot: "floating" or "arm" (scenes.scene); engine: "mjx" or "c" (the arm's MJX step is slow on CPU).
+
+class Sim:
+    """The studies' scene of a task and its rollouts in one engine, a batch per call (MJX: compiled once per batch shape).
+
+    robot: a sims.robots name (scenes.scene); engine: one of the scene's engines, "mjx" or "c" (the
+    arm's MJX step is slow on CPU).
     """
 
-    def __init__(self, plan, params, robot="floating", engine="mjx"):
-        self.scene = scenes.scene(plan, params, robot)
+    def __init__(self, params, robot="point", engine="mjx"):
+        self.scene = scenes.scene(params, robot)
         self.engine = engine
-        self.rollout = make_rollout(self.scene) if engine == "mjx" else None
+        self.rollouts = Rollouts(self.scene, engine)
 
     def play(self, refs, params_list) -> Trace:
-        states = [scenes.initial_state(self.scene, p) for p in params_list]
-        if self.engine == "c":
-            runs = [c_engine.run_one(self.scene, r, *s) for r, s in zip(refs, states)]
-            return Trace(*(np.stack(a) for a in zip(*runs)))
-        out = self.rollout(controller.stack(refs), np.stack([s[0] for s in states]), np.stack([s[1] for s in states]))
-        return Trace(*(np.asarray(a, np.float64) for a in out))
+        """The Trace (B, T, …) float64 of references refs[b] played from the initial state of task params_list[b]."""
+        return self.rollouts.play(refs, *scenes.initial_states(self.scene, [(p, 1.0) for p in params_list]))
 
     def time(self, steps):
+        """(steps,) time of each Trace row [s]."""
         return (np.arange(steps) + 1) * self.scene.timestep
 
 
@@ -95,8 +100,7 @@ def aware_vs_agnostic(sim: Sim, aware, params, hold=1.0, agnostic=None):
 
 def cross_check(sc, ref, params, mjx_trace: Trace):
     """The same rollout in MuJoCo's C engine (float64) against MJX (float32)."""
-    q0, v0 = scenes.initial_state(sc, params)
-    c = c_engine.run_one(sc, ref, q0, v0)
+    c = Trace(*(a[0] for a in Rollouts(sc, "c").play([ref], *scenes.initial_states(sc, [(params, 1.0)]))))
     dpos = max(np.abs(c.y - mjx_trace.y).max(), np.abs(c.c - mjx_trace.c).max())
     pc, pm = float(c.force.max()), float(mjx_trace.force.max())
     return {"max_position_difference": float(dpos), "peak_force_c": pc, "peak_force_mjx": pm,

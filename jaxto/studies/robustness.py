@@ -17,16 +17,12 @@ plan to re-time.
 """
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
-from jaxto.planning import sharding
 from jaxto.planning.planner import Planner
 from jaxto.problem import scenario
-from jaxto.studies import scenes
-from sims import controller, metrics
-from sims.point import c_engine
+from jaxto.studies import rollouts, scenes
+from sims import controller
 
 METHODS = ("aware", "agnostic", "compliance")
 FORCE_FACTOR = 3.0
@@ -74,65 +70,6 @@ def with_speed(params, factor):
     return scenario.set_path(params, "initial.velocity", np.asarray(params["initial"]["velocity"]) * factor)
 
 
-def engine_mesh(kind, devices):
-    """The mesh the rollout batches are sharded over; more than one device needs MJX."""
-    if kind not in ("c", "mjx"):
-        raise scenario.ScenarioError(f"--engine: 'c' or 'mjx' (got {kind!r})")
-    mesh = sharding.mesh(devices)
-    if kind == "c" and mesh.devices.size > 1:
-        raise scenario.ScenarioError(f"--devices {devices}: sharding applies to MJX batches (--engine mjx); "
-                                     "the C engine runs on the host, one rollout at a time")
-    return mesh
-
-
-class Engine:
-    """Batched rollouts → per-rollout metrics, in MuJoCo's C engine or MJX (chunked, with a progress bar).
-
-    devices: a ``--devices`` value ("all", a count; None: one); each MJX chunk is sharded over them."""
-
-    def __init__(self, scene, kind="c", chunk=256, devices=None, bar=True):
-        self.mesh = engine_mesh(kind, devices)
-        self.scene, self.kind, self.chunk, self.bar = scene, kind, sharding.padded(chunk, self.mesh), bar
-        self.devices = sharding.names(self.mesh) if kind == "mjx" else []
-        self._rollouts = {}
-        self.rollouts, self.seconds = 0, 0.0
-
-    def run(self, refs, which, scales, params, playback, desc="rollouts") -> dict:
-        """Metrics of rollouts: refs[which[j]] played with the object's velocity × scales[j]."""
-        from tqdm import tqdm
-
-        sc, n = self.scene, refs[0].normal.astype(np.float64)
-        q0, v0 = zip(*(scenes.initial_state(sc, params, s) for s in scales))
-        q0, v0, which = np.stack(q0), np.stack(v0), np.asarray(which)
-        size = 1 if self.kind == "c" else self.chunk
-        starts = range(0, len(scales), size)
-        parts, t0 = [], time.perf_counter()
-        for a in tqdm(starts, desc=desc, disable=not self.bar or len(scales) < 64, leave=False):
-            idx = np.arange(a, min(a + size, len(scales)))
-            if self.kind == "c":
-                tr = c_engine.run_one(sc, refs[which[a]], q0[a], v0[a], playback)
-                tr = type(tr)(*(x[None] for x in tr))
-            else:
-                tr = self._mjx(refs, which, q0, v0, idx, playback)
-            parts.append(metrics.evaluate(tr, sc.timestep, n, sc.half_size, *scenes.workspace(params)))
-        self.seconds += time.perf_counter() - t0
-        self.rollouts += len(scales)
-        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-
-    def _mjx(self, refs, which, q0, v0, idx, playback):
-        import jax
-
-        from sims.point.mjx_engine import make_rollout
-        if playback not in self._rollouts:
-            shard = lambda one: sharding.spmd(jax.vmap(one), self.mesh)   # noqa: E731
-            self._rollouts[playback] = make_rollout(self.scene, playback, shard)
-        pad = np.concatenate([idx, np.full(self.chunk - len(idx), idx[-1])])   # one shape: one compilation
-        batch = controller.stack([refs[i] for i in which[pad]])
-        f32 = jax.tree.map(lambda a: np.asarray(a, np.float32), (batch, q0[pad], v0[pad]))   # MJX's dtype
-        tr = sharding.run(self._rollouts[playback], self.mesh, *f32)
-        return type(tr)(*(np.asarray(x, np.float64)[:len(idx)] for x in tr))
-
-
 def percentiles(x) -> dict:
     x = np.asarray(x, np.float64)
     return {"p50": float(np.percentile(x, 50)), "p95": float(np.percentile(x, 95)), "max": float(np.max(x))}
@@ -153,14 +90,15 @@ class Study:
     """The plans of one scenario (nominal, agnostic, robust candidates), played over ε samples."""
 
     def __init__(self, source="halt", engine="c", playback="time", robust="none", candidates=5, hold=0.5,
-                 chunk=256, devices=None, bar=True, log=lambda msg: None, planned=None, robot="floating"):
+                 chunk=256, devices=None, bar=True, log=lambda msg: None, planned=None, robot="point"):
         """planned: (planner, params, agnostic plan) already built for `source` (skips planning them).
-        robot: "floating" (the end-effector on slides) or "arm" (the 7-joint arm, sims.arm)."""
+        robot: a sims.robots name, "point" (alias "floating": the end-effector on slides) or "arm" (the 7-joint
+        arm); engine, chunk, devices, bar: the rollouts' (jaxto.studies.rollouts.Rollouts)."""
         if playback not in controller.PLAYBACKS:
             raise scenario.ScenarioError(f"--playback: one of {controller.PLAYBACKS} (got {playback!r})")
         if robust not in ROBUST:
             raise scenario.ScenarioError(f"--robust: one of {ROBUST} (got {robust!r})")
-        engine_mesh(engine, devices)                        # bad --engine / --devices before planning
+        rollouts.mesh(engine, devices)                      # bad --engine / --devices before planning
         if planned is None:
             ag_planner, ag_params = agnostic_planner(source)
             planned = (*Planner.from_scenario(source), ag_planner.solve(ag_params))
@@ -170,7 +108,7 @@ class Study:
         self._robust = robust_planner(source) if robust == "formulation" else None
         nominal = self.plan(0.0)
         log(f"planned: aware {nominal.status}, agnostic {self.agnostic.status}")
-        self.engine = Engine(scenes.scene(nominal, self.params, robot), engine, chunk, devices, bar)
+        self.rollouts = rollouts.Rollouts(scenes.scene(self.params, robot), engine, chunk, devices, bar)
 
     def plan(self, e):
         """The impact-aware plan for ẏ_est (1 + e), solved once."""
@@ -196,19 +134,24 @@ class Study:
         return {e: p for e, p in plans.items() if p.status == "converged" or e == 0.0}
 
     def references(self, plans, steps):
-        return [scenes.reference(p, self.engine.scene, steps) for p in plans]
+        return [scenes.reference(p, self.rollouts.scene, steps) for p in plans]
 
     def steps(self, plans, spread):
         """Physics steps: the longest plan stretched for the slowest object, then `hold` seconds."""
         end = max(p.time[-1] for p in plans) / (1.0 - spread)
-        return int(np.ceil((end + self.hold) / self.engine.scene.timestep))
+        return int(np.ceil((end + self.hold) / self.rollouts.scene.timestep))
 
     def play(self, plans, eps, steps, playback, desc):
         """Outcomes of every plan at every ε: dict name → per-rollout metrics (plan-major order)."""
         refs = self.references(plans, steps)
         which = np.repeat(np.arange(len(plans)), len(eps))
-        m = self.engine.run(refs, which, np.tile(1.0 + eps, len(plans)), self.params, playback, desc)
+        m = self.evaluate(refs, which, np.tile(1.0 + eps, len(plans)), playback, desc)
         return [{k: v[i * len(eps):(i + 1) * len(eps)] for k, v in m.items()} for i in range(len(plans))]
+
+    def evaluate(self, refs, which, scales, playback, desc) -> dict:
+        """Metrics of rollouts: refs[which[j]] played with the object's velocity × scales[j]."""
+        states = scenes.initial_states(self.rollouts.scene, [(self.params, s) for s in scales])
+        return self.rollouts.evaluate(refs, which, *states, scenes.workspace(self.params), playback, desc)
 
     def choose(self, spread, samples, steps):
         """The robust option's plan and its selection record (None for robust='none')."""
@@ -234,18 +177,18 @@ class Study:
                  else [self.plan(spread)])
         steps = self.steps([nominal, self.agnostic, *extra], spread)
         aware, selection = self.choose(spread, samples, steps)
-        r0, s0 = self.engine.rollouts, self.engine.seconds
+        r0, s0 = self.rollouts.played, self.rollouts.seconds
         plans = [aware, self.agnostic] + ([nominal] if aware is not nominal else [])
         outs = self.play(plans, eps, steps, self.playback, f"±{spread:.0%}")
-        comp = scenes.compliance(self.engine.scene, self.params, COMPLIANCE_STIFFNESS, steps)
-        outs.insert(2, self.engine.run([comp], np.zeros(len(eps), int), 1.0 + eps, self.params, "time", "compliance"))
+        comp = scenes.compliance(self.rollouts.scene, self.params, COMPLIANCE_STIFFNESS, steps)
+        outs.insert(2, self.evaluate([comp], np.zeros(len(eps), int), 1.0 + eps, "time", "compliance"))
         limits = [FORCE_FACTOR * aware.peak_force, FORCE_FACTOR * self.agnostic.peak_force,
                   FORCE_FACTOR * nominal.peak_force, FORCE_FACTOR * nominal.peak_force]
         res = [outcome(o, lim) for o, lim in zip(outs, limits)]
-        rate = (self.engine.rollouts - r0) / max(self.engine.seconds - s0, 1e-9)
-        out = {"samples": int(samples), "spread": float(spread), "engine": self.engine.kind,
-               "robot": self.engine.scene.robot, "playback": self.playback, "robust": self.robust,
-               "rollouts_per_second": rate, "devices": self.engine.devices}
+        rate = (self.rollouts.played - r0) / max(self.rollouts.seconds - s0, 1e-9)
+        out = {"samples": int(samples), "spread": float(spread), "engine": self.rollouts.engine,
+               "robot": self.rollouts.scene.robot, "playback": self.playback, "robust": self.robust,
+               "rollouts_per_second": rate, "devices": self.rollouts.devices}
         names = list(METHODS) + (["nominal_aware"] if len(res) == 4 else [])
         for name, o in zip(names, res):
             out[name] = summarise(o)

@@ -1,36 +1,46 @@
-"""The bridge from a Plan to `sims`: the scene (floating end-effector or arm), initial state, workspace and
-reference as plain arrays."""
+"""The bridge from a task and its plan to `sims`: the scene, initial states, workspace and references as plain arrays.
+
+One builder for every study: `scene` makes the scene of a robot named in sims.robots ("point",
+alias "floating"; "arm") from the task's parameters; `rigid_scene` and `rigid_replay` make the
+rotating object's scene (sims.rigid) of a rigid-model plan and replay the plan in it.
+"""
 from __future__ import annotations
 
 import math
 
 import numpy as np
 
+import sims.rigid.scene
+import sims.robots
+from jaxto.problem import physics, surfaces
 from jaxto.problem.scenario import ScenarioError
 from sims import controller
-from sims.point.scene import Scene
-
-ROBOTS = ("floating", "arm")
 
 
-def scene(plan, params, robot="floating", **kw):
-    """The scene a plan is played in: the floating end-effector (sims.scene) or the 7-joint arm (sims.arm).
-
-    Both take the same references, initial states, rollouts and metrics (sims.arm's docstring), so a
-    study switches robot with this one argument.
-    """
-    if robot not in ROBOTS:
-        raise ScenarioError(f"--robot: one of {ROBOTS} (got {robot!r})")
-    kind = Scene
-    if robot == "arm":
-        from sims.arm.scene import ArmScene
-        if len(plan.normal) != 3:
-            raise ScenarioError(f"--robot arm: needs dimension = 3 (got {len(plan.normal)})")
-        kind = ArmScene
-    return kind(dim=len(plan.normal), object_mass=plan.mass, half_size=float(params["object"]["half_size"]), **kw)
+def scene_class(robot):
+    """The scene class of a robot name (sims.robots); ScenarioError naming --robot otherwise."""
+    try:
+        return sims.robots.scene_class(robot)
+    except ValueError:
+        raise ScenarioError(f"--robot: one of {sorted(sims.robots.NAMES)} (got {robot!r})") from None
 
 
-def initial_state(sc: Scene, params, velocity_scale=1.0):
+def scene(params, robot="point", **kw):
+    """The scene a task is played in on `robot`: the object's mass and half-size from params, the dimension
+    of its initial velocity; kw: the scene's other fields (e.g. rolling_friction).
+
+    Every robot's scene takes the same references, initial states, rollouts (sims.engines) and
+    metrics, so a study switches robot with this one argument. ScenarioError naming --robot for an
+    unknown robot or a dimension the robot lacks."""
+    kind = scene_class(robot)
+    dim = len(params["initial"]["velocity"])
+    if dim not in kind.dimensions:
+        raise ScenarioError(f"--robot {robot}: needs dimension = {' or '.join(map(str, kind.dimensions))} (got {dim})")
+    return kind(dim=dim, object_mass=float(np.asarray(params["object"]["mass"])),
+                half_size=float(params["object"]["half_size"]), **kw)
+
+
+def initial_state(sc, params, velocity_scale=1.0):
     """(qpos, qvel) of the task; velocity_scale multiplies the object's true initial velocity."""
     i = params["initial"]
     n = -np.asarray(i["velocity"]) / np.linalg.norm(np.asarray(i["velocity"]))
@@ -38,16 +48,23 @@ def initial_state(sc: Scene, params, velocity_scale=1.0):
                             np.asarray(i["ee_position"]), n)
 
 
+def initial_states(sc, tasks):
+    """(qpos0 (B, nq), qvel0 (B, nv)) of B tasks, each (params, velocity_scale) as in `initial_state`."""
+    q0, v0 = zip(*(initial_state(sc, p, s) for p, s in tasks))
+    return np.stack(q0), np.stack(v0)
+
+
 def workspace(params):
+    """(lo, hi): the task's workspace box of the end-effector."""
     return np.asarray(params["robot"]["workspace_lo"]), np.asarray(params["robot"]["workspace_hi"])
 
 
-def steps_for(plans, sc: Scene, hold=1.0) -> int:
+def steps_for(plans, sc, hold=1.0) -> int:
     """Physics steps covering the longest plan and `hold` seconds after it."""
     return int(math.ceil((max(p.time[-1] for p in plans) + hold) / sc.timestep))
 
 
-def reference(plan, sc: Scene, steps, start=0.0) -> controller.Reference:
+def reference(plan, sc, steps, start=0.0) -> controller.Reference:
     """The plan's Reference, with its contact time and planned object speed (for the playbacks).
 
     start: the time (a multiple of the timestep) at which the plan's clock starts; rows before it
@@ -65,3 +82,28 @@ def compliance(sc, params, stiffness, steps):
     v = np.asarray(params["initial"]["velocity"])
     return sc.adapt(controller.compliance(np.asarray(params["initial"]["ee_position"]), stiffness, sc.object_mass,
                                           -v / np.linalg.norm(v), steps))
+
+
+def rigid_scene(plan, params) -> sims.rigid.scene.RigidScene:
+    """The rotating object's scene of a rigid-model plan: mass, J_z, half-size, shape (a spline as its sampled outline)."""
+    obj = params["object"]
+    outline = ()
+    if plan.structure.body.shape == "spline":
+        pts = np.asarray(obj["points"], float)
+        u = np.arange(len(pts) * 16) / 16.0
+        outline = tuple(map(tuple, np.asarray(surfaces.spline_eval(pts, u)[0])))
+    return sims.rigid.scene.RigidScene(shape=plan.structure.body.shape, object_mass=float(obj["mass"]),
+                                       inertia=float(np.asarray(obj["inertia"])[-1]),
+                                       half_size=float(obj["half_size"]), outline=outline, friction=physics.MU_CONTACT)
+
+
+def rigid_replay(plan, params, engine, hold=0.2):
+    """(scene, (q, q̇, gap)): the replay of a converged planar-yaw rigid plan in `engine` (sims.rigid.scene.REPLAYS)."""
+    sc = rigid_scene(plan, params)
+    tr = plan.traj
+    steps = int((plan.time[-1] + hold) / sc.timestep)
+    ref = sims.rigid.scene.reference(plan.time, tr["c"][:, :2], tr["cd"][:, :2], tr["f"][:, :2], plan.normals[:, :2],
+                                     sc.timestep, steps)
+    q0, v0 = sims.rigid.scene.initial_state(tr["y"][0, :2], tr["yd"][0, :2], tr["th"][0, -1], tr["om"][0, -1],
+                                            tr["c"][0, :2], plan.normals[0, :2], sc.tip_radius)
+    return sc, sims.rigid.scene.replay(sc, engine, ref, q0, v0)

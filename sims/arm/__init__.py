@@ -1,1 +1,1 @@
-""""""
+"""The 7-joint KUKA LWR 4+ arm: its scene (sims.arm.scene), kinematics, IK, controller, engines, steppers and workspace."""

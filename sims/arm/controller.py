@@ -20,11 +20,16 @@ import numpy as np
 
 from sims import controller
 from sims.arm import ik
-from sims.arm import scene as arm
+from sims.arm.lwr import TIP_MASS
 
 CONTROL_PERIOD = 0.005
 K_ROT, B_ROT = 50.0, 2.0           # N m/rad, N m s/rad: the tool axis held along n
 K_NULL, B_NULL = 10.0, 1.0         # N m/rad, N m s/rad: posture in the null space of the task
+
+
+def ticks(timestep):
+    """(physics steps per control tick, control ticks per sensor read) at a physics timestep [s]."""
+    return int(round(CONTROL_PERIOD / timestep)), int(round(controller.SENSING_PERIOD / CONTROL_PERIOD))
 
 
 class ArmReference(NamedTuple):
@@ -47,6 +52,8 @@ class ArmReference(NamedTuple):
 
 def arm_reference(scene, ref: controller.Reference, max_error=1e-3) -> ArmReference:
     """Joint rows by IK of every row's tip point (warm-started, posture kept at the first row's solution).
+
+    scene: a sims.arm.scene.ArmScene (its IK of the first tip point, `joints_at`, seeds the track).
 
     Raises ValueError when a row is out of the arm's reach (IK error over max_error).
     """
@@ -98,4 +105,4 @@ def torque(xp, row: ArmReference, c, jacp, jacr, z, q, qd, bias, mass_matrix, la
 
 def sensed_force(xp, site_rot, force_sensor, accelerometer, normal):
     """n·f on the object from the tool's force sensor (site frame) less the tip's inertia: n·R (f_s − m_tip a)."""
-    return normal @ (site_rot @ (force_sensor - arm.TIP_MASS * accelerometer))
+    return normal @ (site_rot @ (force_sensor - TIP_MASS * accelerometer))

@@ -5,7 +5,7 @@ n; the roll about the tool's own axis is free (the tool and its spherical tip ar
 task has 5 rows, h(q) = (p, e₁·z, e₂·z) with e₁, e₂ ⟂ n, and the arm keeps 2 redundant degrees of
 freedom. One step: Δq = J⁺ (h* − h) + (I − J⁺J) k (q_posture − q), J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹ (the projector
 undamped, so that the posture term cannot bias the task), then q is
-clipped to the joint limits less a margin. Forward kinematics is written here from sims.arm's
+clipped to the joint limits less a margin. Forward kinematics is written here from sims.arm.lwr's
 kinematic table (a product of rotations about the joint axes and offsets along the links), so that
 MuJoCo's own kinematics is an independent check of it. Everything runs in float64.
 """
@@ -17,9 +17,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from sims.arm import scene
+from sims.arm import lwr
 
-MARGIN = 2 * scene.DEG          # keep this far inside every joint limit
+MARGIN = 2 * lwr.DEG          # keep this far inside every joint limit
 MAX_STEP = 0.2                # rad: a step's largest joint change (far seeds)
 
 
@@ -32,11 +32,11 @@ def _rot(axis, angle):
 
 def fk(q):
     """(tip centre, tool axis) of joint angles q (7,), in the world frame."""
-    R, p = jnp.eye(3), jnp.asarray(scene.MOUNT, jnp.float64)
-    for (off, axis, _, _), qi in zip(scene.JOINTS, q):
+    R, p = jnp.eye(3), jnp.asarray(lwr.MOUNT, jnp.float64)
+    for (off, axis, _, _), qi in zip(lwr.JOINTS, q):
         p = p + R[:, 2] * off
         R = R @ _rot(axis, qi)
-    return p + R[:, 2] * (scene.FLANGE + scene.TOOL_LENGTH), R[:, 2]
+    return p + R[:, 2] * (lwr.FLANGE + lwr.TOOL_LENGTH), R[:, 2]
 
 
 def perp(xp, n):
@@ -67,7 +67,7 @@ def dls_step(q, target, perp, posture, lam, k_null):
     null = jnp.eye(q.shape[0]) - J.T @ jnp.linalg.solve(JJ + 1e-12 * eye, J)   # exact: no leak into the task
     dq = J.T @ jnp.linalg.solve(JJ + lam**2 * eye, r) + null @ (k_null * (posture - q))
     dq = dq * jnp.minimum(1.0, MAX_STEP / (jnp.max(jnp.abs(dq)) + 1e-12))
-    lim = jnp.asarray(scene.LIMITS) - MARGIN
+    lim = jnp.asarray(lwr.LIMITS) - MARGIN
     return jnp.clip(q + dq, -lim, lim)
 
 
@@ -89,7 +89,7 @@ def solve_points(centres, normal, iterations=300, seed=None, posture=None):
     """Joint angles (B, 7) for tip centres (B, 3) with the tool along `normal`, and each one's task error [m or rad]."""
     with jax.enable_x64(True):
         perp = jnp.asarray(_perp(normal))
-        seed = jnp.asarray(scene.POSTURE if seed is None else seed, jnp.float64)
+        seed = jnp.asarray(lwr.POSTURE if seed is None else seed, jnp.float64)
         posture = seed if posture is None else jnp.asarray(posture, jnp.float64)
         c = jnp.asarray(np.atleast_2d(centres), jnp.float64)
         q = _solve(c, perp, seed, posture, iterations)

@@ -1,42 +1,43 @@
-"""The arm's rollouts in segments (sims.stepping's interface), so that a pipeline can sense, plan and swap references.
+"""The arm's rollouts in segments (sims.engines.stepper's interface), so that a pipeline can sense, plan and swap references.
 
 `ArmCStepper` (MuJoCo's C engine, one MjData per rollout, float64) and `ArmMjxStepper` (MJX, the
-batch vmapped, float32) run the arm's control loop of sims.arm_rollout (Cartesian impedance at
-200 Hz, the tool's force sensor read at 100 Hz and latching contact, the object's rolling friction),
-carrying each rollout's playback clock from one segment to the next. References are ArmReferences
-(sims.arm.ArmScene.adapt), one row per physics step from t = 0. Rows are recorded after each step
-(sims.rollout.Trace): c is the tip's surface point from the kinematics of the post-step state, ċ its
+batch vmapped, float32) run the arm's control loop of sims.arm.c_engine and sims.arm.mjx_engine
+(Cartesian impedance at 200 Hz, the tool's force sensor read at 100 Hz and latching contact, the
+object's rolling friction), carrying each rollout's playback clock from one segment to the next.
+References are ArmReferences (sims.arm.scene.ArmScene.adapt), one row per physics step from t = 0.
+Rows are recorded after each step (sims.trace.Trace): c is the tip's surface point from the kinematics of the post-step state, ċ its
 velocity (C: MuJoCo's site velocity; MJX: the backward difference of c); `sensed[b]` keeps rollout
 b's 100 Hz sensor readings as (time, n·f on the object).
 """
 from __future__ import annotations
 
+import jax
+import jax.numpy as jnp
 import mujoco
 import numpy as np
+from mujoco import mjx
 
-from sims import controller
-from sims.arm import scene as arm
-from sims.arm.rollout import _model, _ticks, apply_friction, c_tick, work_buffers
-from sims.point import c_engine
-from sims.point.stepping import float32_batch
-from sims.trace import Trace
-
-NO = arm.NQ_OBJECT
+from sims import controller, engines
+from sims.arm import c_engine, mjx_engine
+from sims.arm.controller import ticks
+from sims.arm.lwr import NQ_OBJECT
+from sims.trace import Trace, c_normal_force, f32, f32_batch, mjx_normal_force
 
 
 class ArmCStepper:
-    def __init__(self, scene, qpos0, qvel0, playback="time"):
-        """qpos0 (B, nq), qvel0 (B, nv): the batch's initial states (the arm's joints after the object's 3)."""
-        self.scene, self.m, self.playback = scene, _model(scene), playback
+    def __init__(self, scene, qpos0, qvel0, segment=None, playback="time"):
+        """qpos0 (B, nq), qvel0 (B, nv): the batch's initial states (the arm's joints after the object's 3);
+        segment: unused (any step count advances)."""
+        self.scene, self.m, self.playback = scene, engines.model(scene), playback
         self.data, self.y_start = [], []
         for q, v in zip(np.atleast_2d(qpos0), np.atleast_2d(qvel0)):
             d = mujoco.MjData(self.m)
             d.qpos[:], d.qvel[:] = q, v
             self.data.append(d)
-            self.y_start.append(np.array(q[:NO], np.float64))
+            self.y_start.append(np.array(q[:NQ_OBJECT], np.float64))
         self.clocks = [controller.start_clock(np, 3) for _ in self.data]
         self.sensed = [[] for _ in self.data]
-        self.work = work_buffers(self.m)
+        self.work = c_engine.work_buffers(self.m)
         self.k = 0
 
     @property
@@ -49,9 +50,9 @@ class ArmCStepper:
         refs = refs if isinstance(refs, (list, tuple)) else [refs] * len(self.data)
         sc, m = self.scene, self.m
         site, r, dt = m.site("ft").id, sc.tip_radius, sc.timestep
-        per, every = _ticks(sc)
+        per, every = ticks(dt)
         B = len(self.data)
-        out = [np.zeros((B, steps, NO)) for _ in range(4)] + [np.zeros((B, steps))]
+        out = [np.zeros((B, steps, NQ_OBJECT)) for _ in range(4)] + [np.zeros((B, steps))]
         vel = np.zeros(6)
         for b, (d, ref) in enumerate(zip(self.data, refs)):
             n = np.asarray(ref.normal, np.float64)
@@ -59,18 +60,18 @@ class ArmCStepper:
             for j in range(steps):
                 k = self.k + j
                 if k % per == 0:
-                    self.clocks[b], fs = c_tick(m, d, sc, ref, self.clocks[b], k, self.playback, self.y_start[b],
-                                                (k // per) % every == 0, self.work)
+                    self.clocks[b], fs = c_engine.tick(m, d, sc, ref, self.clocks[b], k, self.playback, self.y_start[b],
+                                                       (k // per) % every == 0, self.work)
                     if fs is not None:
                         self.sensed[b].append((k * dt, fs))
-                apply_friction(sc, d)
+                c_engine.apply_friction(sc, d)
                 mujoco.mj_step(m, d)
-                out[4][b, j] = c_engine.contact_normal_force(d, n)
+                out[4][b, j] = c_normal_force(d, n)
                 mujoco.mj_kinematics(m, d)
                 mujoco.mj_comPos(m, d)
                 mujoco.mj_comVel(m, d)
                 mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, site, vel, 0)
-                out[0][b, j], out[1][b, j] = d.qpos[:NO], d.qvel[:NO]
+                out[0][b, j], out[1][b, j] = d.qpos[:NQ_OBJECT], d.qvel[:NQ_OBJECT]
                 out[2][b, j], out[3][b, j] = d.site_xpos[site] + r * n, vel[3:]
         self.k += steps
         return Trace(*out)
@@ -80,45 +81,40 @@ class ArmMjxStepper:
     """The same in MJX: one jitted scan over a segment's control ticks (a fixed length), called repeatedly."""
 
     def __init__(self, scene, qpos0, qvel0, segment, playback="time"):
-        import jax
-        import jax.numpy as jnp
-        from mujoco import mjx
-
-        from sims.arm.rollout import mjx_friction, mjx_tick
-        from sims.trace import contact_normal_force, f32
-
-        per, _ = _ticks(scene)
+        """qpos0 (B, nq), qvel0 (B, nv): the batch's initial states; segment: physics steps per compiled scan
+        (a multiple of the control tick)."""
+        per, _ = ticks(scene.timestep)
         if segment % per:
             raise ValueError(f"segment ({segment} steps) must be a multiple of the control tick ({per} steps)")
-        self.scene, self.segment, self.k, self._jax, self._jnp = scene, int(segment), 0, jax, jnp
-        m = _model(scene)
-        site, r, dt, ticks = m.site("ft").id, scene.tip_radius, scene.timestep, segment // per
+        self.scene, self.segment, self.k = scene, int(segment), 0
+        m = engines.model(scene)
+        site, r, dt, count = m.site("ft").id, scene.tip_radius, scene.timestep, segment // per
         with jax.enable_x64(False):
             mx = f32(mjx.put_model(m))
             d0 = f32(mjx.make_data(mx))
             q, v = (jnp.asarray(np.atleast_2d(a), jnp.float32) for a in (qpos0, qvel0))
             clock0 = f32(controller.start_clock(jnp, 3))
             self.state = (jax.vmap(lambda a, b: d0.replace(qpos=a, qvel=b))(q, v),
-                          jax.tree.map(lambda a: jnp.broadcast_to(a, (q.shape[0], *a.shape)), clock0), q[:, :NO])
+                          jax.tree.map(lambda a: jnp.broadcast_to(a, (q.shape[0], *a.shape)), clock0), q[:, :NQ_OBJECT])
         self.sensed = [[] for _ in range(q.shape[0])]
         self._last_c = None
 
         def one(d, clock, y_start, ref, j0):
             n = ref.normal
 
-            def tick(carry, j):
+            def control_tick(carry, j):
                 d, clock = carry
-                d, clock, fs, read = mjx_tick(mx, m, scene, playback, ref, d, clock, j, y_start)
+                d, clock, fs, read = mjx_engine.tick(mx, m, scene, playback, ref, d, clock, j, y_start)
 
                 def physics(d, _):
-                    d = mjx.step(mx, mjx_friction(scene, d))
+                    d = mjx.step(mx, mjx_engine.with_friction(scene, d))
                     after = mjx.kinematics(mx, d)
-                    return d, (d.qpos[:NO], d.qvel[:NO], after.site_xpos[site] + r * n, contact_normal_force(d, n))
+                    return d, (d.qpos[:NQ_OBJECT], d.qvel[:NQ_OBJECT], after.site_xpos[site] + r * n, mjx_normal_force(d, n))
 
                 d, rows = jax.lax.scan(physics, d, None, length=per)
                 return (d, clock), (rows, fs, read)
 
-            (d, clock), (rows, fs, read) = jax.lax.scan(tick, (d, clock), j0 + jnp.arange(ticks))
+            (d, clock), (rows, fs, read) = jax.lax.scan(control_tick, (d, clock), j0 + jnp.arange(count))
             return d, clock, tuple(a.reshape(-1, *a.shape[2:]) for a in rows), fs, read
 
         self._seg = jax.jit(jax.vmap(one, in_axes=(0, 0, 0, 0, None)))
@@ -131,8 +127,7 @@ class ArmMjxStepper:
 
     def advance(self, refs, steps) -> Trace:
         """refs: a list of B ArmReferences; steps: a multiple of the segment length."""
-        jax, jnp = self._jax, self._jnp
-        batch = float32_batch(refs, steps, self.segment)
+        batch = f32_batch(refs, steps, self.segment)
         parts = []
         with jax.enable_x64(False):
             for _ in range(steps // self.segment):

@@ -13,15 +13,14 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from sims.arm import ik
-from sims.arm import scene as arm
+from sims.arm import ik, lwr
 
 
 def usable(scene, q, normal, speed, acceleration):
     """Per point (B,): (speed ratio, torque ratio) — the worst joint's need over its limit (≤ 1: usable)."""
     n = np.asarray(normal, float)
     qd = ik.joint_velocity(q, np.tile(n * speed, (len(q), 1)), n)      # −n: the same joint speeds, reversed
-    speed_ratio = (np.abs(qd) / arm.SPEED_LIMITS).max(-1)
+    speed_ratio = (np.abs(qd) / lwr.SPEED_LIMITS).max(-1)
     axes = np.stack([n, -n])
     qdd = ik.joint_velocity(np.repeat(q, 2, 0), np.tile(axes * acceleration, (len(q), 1)), n).reshape(len(q), 2, 7)
     m = scene.model()
@@ -29,11 +28,11 @@ def usable(scene, q, normal, speed, acceleration):
     M = np.zeros((m.nv, m.nv))
     torque_ratio = np.zeros(len(q))
     for i, qi in enumerate(q):
-        d.qpos[arm.NQ_OBJECT:], d.qvel[:] = qi, 0.0
+        d.qpos[lwr.NQ_OBJECT:], d.qvel[:] = qi, 0.0
         mujoco.mj_forward(m, d)
         mujoco.mj_fullM(m, d, M)
-        tau = qdd[i] @ M[arm.NQ_OBJECT:, arm.NQ_OBJECT:].T + d.qfrc_bias[arm.NQ_OBJECT:]
-        torque_ratio[i] = (np.abs(tau) / arm.TORQUE_LIMITS).max()
+        tau = qdd[i] @ M[lwr.NQ_OBJECT:, lwr.NQ_OBJECT:].T + d.qfrc_bias[lwr.NQ_OBJECT:]
+        torque_ratio[i] = (np.abs(tau) / lwr.TORQUE_LIMITS).max()
     return speed_ratio, torque_ratio
 
 

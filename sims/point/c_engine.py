@@ -1,38 +1,18 @@
-"""The same scene and controller in MuJoCo's C engine: one rollout, to cross-check MJX."""
+"""The point scene and its controller in MuJoCo's C engine, one rollout at a time in float64 (a cross-check of MJX)."""
 from __future__ import annotations
-
-import functools
 
 import mujoco
 import numpy as np
 
-from sims import controller, friction
+from sims import controller, engines, friction
 from sims.controller import Reference, control
-from sims.point.scene import Scene
-from sims.trace import Trace
+from sims.trace import Trace, c_normal_force
 
 
-def contact_normal_force(d, normal):
-    """n·f on the object from MuJoCo's contact solution (0 when the pair is apart)."""
-    if d.ncon == 0:
-        return 0.0
-    return float(d.efc_force[d.contact.efc_address[0]] * (d.contact.frame[0, :3] @ normal))
-
-
-@functools.lru_cache(maxsize=8)
-def _model(scene: Scene) -> mujoco.MjModel:
-    return scene.model()
-
-
-def run_one(scene: Scene, ref: Reference, qpos0, qvel0, playback="time") -> Trace:
-    """One rollout of a Reference (no batch axis) in float64, played as `playback` (controller.PLAYBACKS).
-
-    An arm scene (sims.arm.ArmScene) runs the arm's loop (sims.arm_rollout.run_one), same signature.
-    """
-    if scene.robot == "arm":
-        from sims.arm import rollout as arm_rollout
-        return arm_rollout.run_one(scene, ref, qpos0, qvel0, playback)
-    m = _model(scene)
+def run_one(scene, ref: Reference, qpos0, qvel0, playback="time") -> Trace:
+    """One rollout of a sims.point.scene.Scene: a Reference (no batch axis) from qpos0 (nq,), qvel0 (nv,), played
+    as `playback` (controller.PLAYBACKS); the Trace (T, …), rows after each step."""
+    m = engines.model(scene)
     d = mujoco.MjData(m)
     d.qpos[:], d.qvel[:] = qpos0, qvel0
     nu, r, dt = scene.dim, scene.tip_radius, scene.timestep
@@ -50,7 +30,10 @@ def run_one(scene: Scene, ref: Reference, qpos0, qvel0, playback="time") -> Trac
         if scene.rolling_friction > 0:
             d.qfrc_applied[:nu] = friction.force(np, d.qvel[:nu], scene.rolling_friction, scene.object_mass)
         mujoco.mj_step(m, d)
-        force[k] = contact_normal_force(d, n)
+        force[k] = c_normal_force(d, n)
         y[k], yd[k], c[k], cd[k] = d.qpos[:nu], d.qvel[:nu], d.qpos[nu:] + r * n, d.qvel[nu:]
         clock = controller.latch(np, playback, ref, clock, (k + 1) * dt, c[k], force[k], dt)
     return Trace(y, yd, c, cd, force)
+
+
+make_rollout = engines.serial(run_one)

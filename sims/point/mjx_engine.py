@@ -1,7 +1,8 @@
-"""Batched MJX rollouts: `lax.scan` over `mjx.step`, `vmap` over initial states and references, in float32.
+"""The point scene's batched MJX rollouts: `lax.scan` over `mjx.step`, `vmap` over initial states and references, in float32.
 
 Each step the controller reads the tip state, sets the actuators, steps, and reads the contact
 force from MuJoCo's contact solution (the constraint force of the tip–box pair projected on n).
+The scene is a sims.point.scene.Scene.
 """
 from __future__ import annotations
 
@@ -11,11 +12,10 @@ from mujoco import mjx
 
 from sims import controller, friction
 from sims.controller import Reference, control
-from sims.point.scene import Scene
-from sims.trace import Trace, contact_normal_force, f32
+from sims.trace import Trace, f32, mjx_normal_force
 
 
-def physics_step(mx, d, u, scene: Scene, normal):
+def physics_step(mx, d, u, scene, normal):
     """(next data, contact normal force): one MJX step under controls u, with the object's rolling friction."""
     nu, mu = scene.dim, scene.rolling_friction
     d = d.replace(ctrl=u.astype(jnp.float32))
@@ -23,17 +23,13 @@ def physics_step(mx, d, u, scene: Scene, normal):
         fr = friction.force(jnp, d.qvel[:nu], mu, scene.object_mass)
         d = d.replace(qfrc_applied=d.qfrc_applied.at[:nu].set(fr.astype(jnp.float32)))
     d = mjx.step(mx, d)
-    return d, contact_normal_force(d, normal)
+    return d, mjx_normal_force(d, normal)
 
 
-def make_rollout(scene: Scene, playback="time", batch=jax.vmap):
+def make_rollout(scene, playback="time", batch=None):
     """A jitted function (Reference batch, qpos0 (B, nq), qvel0 (B, nv)) → Trace batch, played as `playback`.
 
-    batch maps the one-rollout function over the batch: `jax.vmap`, or a map sharded over devices.
-    An arm scene (sims.arm.ArmScene) gets the arm's rollout (sims.arm_rollout), same signature."""
-    if scene.robot == "arm":
-        from sims.arm import rollout as arm_rollout
-        return arm_rollout.make_rollout(scene, playback, batch)
+    batch maps the one-rollout function over the batch: `jax.vmap` (None), or a map sharded over devices."""
     with jax.enable_x64(False):
         mx = f32(mjx.put_model(scene.model()))
     nu, r, me, dt = scene.dim, scene.tip_radius, scene.ee_mass, scene.timestep
@@ -55,7 +51,7 @@ def make_rollout(scene: Scene, playback="time", batch=jax.vmap):
         _, rows = jax.lax.scan(step, (d0, clock0), jnp.arange(ref.fn.shape[0]))
         return Trace(*rows)
 
-    batched = jax.jit(batch(one))
+    batched = jax.jit((batch or jax.vmap)(one))
 
     def rollout(refs: Reference, qpos0, qvel0) -> Trace:
         with jax.enable_x64(False):          # MJX in float32, whatever the planner enabled

@@ -8,19 +8,33 @@ friction gives no force at all) and a stiff solref, so an unplanned impact is vi
 Coordinates follow the plan: c is the tip's surface point facing the object, so the tip's
 centre sits at c − r n (n: the contact normal, from the end-effector towards the object), and
 the signed distance is d = −n·(c − y) − b.
+
+The scene plays in both engines (sims.engines): MJX by default (sims.point.mjx_engine, with
+MjxStepper) and MuJoCo's C engine (sims.point.c_engine, with CStepper).
 """
 from __future__ import annotations
 
 import dataclasses
+from typing import ClassVar
 
 import mujoco
 import numpy as np
+
+from sims.engines import Engine
+from sims.point import c_engine, mjx_engine
+from sims.point.stepping import CStepper, MjxStepper
 
 AXES = ("x", "y", "z")
 
 
 @dataclasses.dataclass(frozen=True)
 class Scene:
+    """The point end-effector's scene (its fields in SI units); the sims.robots name "point" (alias "floating")."""
+    robot: ClassVar[str] = "floating"      # the robot's name in study summaries
+    dimensions: ClassVar[tuple] = (1, 2, 3)  # the values `dim` may take
+    engines: ClassVar[dict] = {"mjx": Engine(mjx_engine.make_rollout, MjxStepper),
+                               "c": Engine(c_engine.make_rollout, CStepper)}
+
     dim: int = 3
     object_mass: float = 20.0
     half_size: float = 0.1
@@ -58,8 +72,6 @@ class Scene:
 
     def model(self) -> mujoco.MjModel:
         return mujoco.MjModel.from_xml_string(self.xml())
-
-    robot = "floating"
 
     def adapt(self, ref):
         """The reference this scene's rollouts take: a Reference as it is (the arm scene adds joint rows)."""

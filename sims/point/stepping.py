@@ -1,31 +1,25 @@
-"""Rollouts that advance in segments, so that a pipeline can sense, plan and swap the reference in between.
+"""The point scene's rollouts advanced in segments, so that a pipeline can sense, plan and swap the reference in between.
 
 `CStepper` (MuJoCo's C engine, one MjData per rollout, float64) and `MjxStepper` (MJX, the batch
-vmapped, float32) share one interface: `advance(refs, steps) -> Trace` runs every rollout of the
-batch `steps` physics steps from where it stands, with its own Reference (full length, one row
-per step from t = 0, played on the "time" clock: row k at step k) and its own contact latch, and
-returns those steps' rows. The per-step law is that of sims.rollout and sims.c_engine (the
-impedance controller, rolling friction, the contact force from the constraint solution).
+vmapped, float32) share sims.engines.stepper's interface: `advance(refs, steps) -> Trace` runs
+every rollout of the batch `steps` physics steps from where it stands, with its own Reference
+(full length, one row per step from t = 0, played on the "time" clock: row k at step k) and its
+own contact latch, and returns those steps' rows. The per-step law is that of
+sims.point.mjx_engine and sims.point.c_engine (the impedance controller, rolling friction, the
+contact force from the constraint solution).
 """
 from __future__ import annotations
 
+import jax
+import jax.numpy as jnp
 import mujoco
 import numpy as np
+from mujoco import mjx
 
-from sims import controller, friction
+from sims import controller, engines, friction
 from sims.controller import control
-from sims.point import c_engine
-from sims.point.scene import Scene
-from sims.trace import Trace
-
-
-def float32_batch(refs, steps, segment):
-    """The stacked references in float32 for a segmented MJX advance of `steps` physics steps."""
-    import jax
-    import jax.numpy as jnp
-    if steps % segment:
-        raise ValueError(f"steps ({steps}) must be a multiple of the segment ({segment})")
-    return jax.tree.map(lambda a: jnp.asarray(a, jnp.float32), controller.stack(refs))
+from sims.point.mjx_engine import physics_step
+from sims.trace import Trace, c_normal_force, f32, f32_batch
 
 
 def row(ref, k):
@@ -35,9 +29,9 @@ def row(ref, k):
 
 
 class CStepper:
-    def __init__(self, scene: Scene, qpos0, qvel0):
-        """qpos0 (B, nq), qvel0 (B, nv): the batch's initial states."""
-        self.scene, self.m = scene, c_engine._model(scene)
+    def __init__(self, scene, qpos0, qvel0, segment=None):
+        """qpos0 (B, nq), qvel0 (B, nv): the batch's initial states; segment: unused (any step count advances)."""
+        self.scene, self.m = scene, engines.model(scene)
         self.data = []
         for q, v in zip(np.atleast_2d(qpos0), np.atleast_2d(qvel0)):
             d = mujoco.MjData(self.m)
@@ -61,7 +55,7 @@ class CStepper:
                 if sc.rolling_friction > 0:
                     d.qfrc_applied[:nu] = friction.force(np, d.qvel[:nu], sc.rolling_friction, sc.object_mass)
                 mujoco.mj_step(self.m, d)
-                f = c_engine.contact_normal_force(d, n)
+                f = c_normal_force(d, n)
                 self.latched[b] |= f > controller.CONTACT_FORCE
                 out[0][b, j], out[1][b, j] = d.qpos[:nu], d.qvel[:nu]
                 out[2][b, j], out[3][b, j], out[4][b, j] = d.qpos[nu:] + sc.tip_radius * n, d.qvel[nu:], f
@@ -72,14 +66,8 @@ class CStepper:
 class MjxStepper:
     """The same in MJX: one jitted scan of a fixed segment length, called repeatedly (one compilation)."""
 
-    def __init__(self, scene: Scene, qpos0, qvel0, segment):
-        import jax
-        import jax.numpy as jnp
-        from mujoco import mjx
-
-        from sims.point.mjx_engine import physics_step
-        from sims.trace import f32
-
+    def __init__(self, scene, qpos0, qvel0, segment):
+        """qpos0 (B, nq), qvel0 (B, nv): the batch's initial states; segment: physics steps per compiled scan."""
         self.scene, self.segment, self.k = scene, int(segment), 0
         with jax.enable_x64(False):
             mx = f32(mjx.put_model(scene.model()))
@@ -100,7 +88,6 @@ class MjxStepper:
             return d, latched, rows
 
         self._seg = jax.jit(jax.vmap(one, in_axes=(0, 0, 0, None)))
-        self._jax, self._jnp = jax, jnp
 
     @property
     def latched(self):
@@ -109,8 +96,7 @@ class MjxStepper:
 
     def advance(self, refs, steps) -> Trace:
         """refs: a list of B References; steps: a multiple of the segment length."""
-        jax, jnp = self._jax, self._jnp
-        batch = float32_batch(refs, steps, self.segment)
+        batch = f32_batch(refs, steps, self.segment)
         parts = []
         with jax.enable_x64(False):
             for _ in range(steps // self.segment):

@@ -1,1 +1,1 @@
-""""""
+"""The rotating-object scene of the rigid model's plans, and its replay (sims.rigid.scene)."""

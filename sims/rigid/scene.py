@@ -8,7 +8,8 @@ friction (condim="3", μ = the plan's μ_c), since an off-centre plan steers the
 a tangential share of the force.  The replay follows the plan's contact point: per step the tip's
 actuator force is m_e c̈ + f (the planned contact force: the object pushes back with it) and a
 stiff PD on the tip's surface point c = centre + r n(t), n the planned, rotating push
-direction.  Everything here takes plain arrays; `run_mjx` runs the same model in MJX.
+direction.  Everything here takes plain arrays; `run_c` replays in MuJoCo's C engine and `run_mjx`
+the same model in MJX (`replay` picks one by its sims.engines name).
 """
 from __future__ import annotations
 
@@ -144,3 +145,14 @@ def run_mjx(scene: RigidScene, ref, qpos0, qvel0):
     _, (qpos, qvel) = jax.jit(lambda d, x: jax.lax.scan(step, d, x))(d0, xs)
     qpos, qvel = np.asarray(qpos, float), np.asarray(qvel, float)
     return qpos[:, :3], qvel[:, :3], gaps(scene, qpos)
+
+
+REPLAYS = {"mjx": run_mjx, "c": run_c}      # engine name (sims.engines.ENGINES) → replay
+
+
+def replay(scene: RigidScene, engine, ref, qpos0, qvel0):
+    """The replay of `ref` (`reference`'s arrays) from (qpos0, qvel0) (`initial_state`) in `engine` (REPLAYS):
+    per step the object's (x, y, θ) (T, 3), its velocities (T, 3) and the tip–object gap (T,) [m]."""
+    if engine not in REPLAYS:
+        raise ValueError(f"engine {engine!r}: one of {tuple(REPLAYS)}")
+    return REPLAYS[engine](scene, ref, qpos0, qvel0)
