@@ -9,7 +9,9 @@ first; `rollout` and `stepper` look them up on the scene, so that no caller bran
     st = stepper(scene, "c", qpos0, qvel0, 20)     # st.advance(refs, steps) → Trace (B, steps, …); st.latched (B,)
 
 References are the scene's (`scene.adapt` of a sims.controller.Reference, stacked with
-sims.controller.stack for a batch); playback is one of sims.controller.PLAYBACKS.
+sims.controller.stack for a batch); playback is one of sims.controller.PLAYBACKS. The engines'
+own modules share `serial` (a batch played one rollout at a time) and `model` (a scene's MjModel,
+compiled once).
 """
 from __future__ import annotations
 

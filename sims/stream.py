@@ -7,7 +7,7 @@ impedance controller running faster than its set-points does. `splice` switches 
 plan from a step on, blending the rows over a short window so that the command has no jump
 (a re-plan starts from the old reference's position and velocity at the switch, so that only
 accelerations and forces need the blend). Every per-row field is streamed and blended alike, the
-joint rows of an arm's reference (sims.arm_controller.ArmReference) included.
+joint rows of an arm's reference (sims.arm.controller.ArmReference) included.
 """
 from __future__ import annotations
 

@@ -8,7 +8,7 @@ Times run from the moment the object enters the tracking window:
 - re-planning at HZ: at each tick t before contact, fit all samples so far, predict the state at
   the next tick t⁺ and plan from it with the end-effector starting at the current command's
   position and velocity at t⁺ (so the command stays continuous), from the new task's default guess
-  (jaxto.guess: consistent with that state; the previous plan, made for an earlier state and
+  (jaxto.problem.guess: consistent with that state; the previous plan, made for an earlier state and
   estimate, was a poor start: from it the SQP mostly ended at the iteration cap); from t⁺ the new
   plan takes over (a BLEND-long cross-fade). A plan that did not converge is dropped (the previous
   one plays on). Re-planning stops at the first measured contact, or once the current plan's
@@ -20,7 +20,7 @@ converge so is retried at the full limit), with ΔT ≥ MIN_STEP; an open-loop m
 as estimated.
 
 Members: "aware" with a velocity-estimation error ε (the first plan is for ẏ_fit / (1 + ε), so the
-true speed is the planned one × (1 + ε), as in jaxto.robustness; re-estimates carry only their own
+true speed is the planned one × (1 + ε), as in jaxto.studies.robustness; re-estimates carry only their own
 noise) and "compliance" (K = COMPLIANCE_STIFFNESS at c0 throughout, critically damped). With the
 osqp Planner (the default, fast on CPU) each tick plans only the members that re-plan; with the
 jitted JitPlanner (qp="jax") one vmapped call per tick serves every aware member (those not
