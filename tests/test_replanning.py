@@ -10,6 +10,7 @@ from jaxto.studies.criteria import FORCE_FACTOR
 from sims import metrics
 from sims.friction import GRAVITY
 from sims.point import c_engine
+from sims.point.scene import Scene
 
 MU, SPEED = 0.005, 0.63
 
@@ -38,7 +39,7 @@ def _task(params, state, planner, margin, closing, acceleration=1.0):
 def _succeeds(plan, params, ahead):
     """The plan played (C engine) against the real object of `params` placed `ahead` m further along its
     motion: halted, contact kept, peak within FORCE_FACTOR × planned (jaxto.studies.criteria's success, divergence aside)."""
-    sc = scenes.Scene(dim=3, object_mass=20.0, half_size=0.1, rolling_friction=MU)
+    sc = Scene(dim=3, object_mass=20.0, half_size=0.1, rolling_friction=MU)
     ref = scenes.reference(plan, sc, scenes.steps_for([plan], sc, 0.8))
     real = scenario.set_path(params, "initial.position", [0.0, ahead, 0.0])
     tr = c_engine.run_one(sc, ref, *scenes.initial_state(sc, real))

@@ -10,7 +10,7 @@ from jaxto.studies import reproduce, reproduce_report
 
 def test_studies_write_the_contract(halt, agnostic_plan, tmp_path):
     _, params, aware = halt
-    sim = reproduce.Sim(aware, params)
+    sim = reproduce.Sim(params)
     summary, curves = {}, {}
     summary["compliance"], curves["compliance"] = reproduce.compliance(sim, params, duration=0.8)
     impact, curves["impact"] = reproduce.aware_vs_agnostic(sim, aware, params, hold=0.1, agnostic=agnostic_plan)

@@ -35,9 +35,8 @@ def run(args) -> int:
     log = lambda msg: print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", flush=True)  # noqa: E731
     planner, params = Planner.from_scenario("halt")
     aware = planner.solve(params)
-    import jax
-    engine = args.engine or ("mjx" if args.robot == "floating" or jax.default_backend() != "cpu" else "c")
-    sim = reproduce.Sim(aware, params, args.robot, engine)
+    engine = args.engine or reproduce.default_engine(args.robot)
+    sim = reproduce.Sim(params, args.robot, engine)
     log(f"halt planned ({aware.status}); compliance-only")
     summary, curves = {}, {}
     summary["compliance"], curves["compliance"] = reproduce.compliance(sim, params)
