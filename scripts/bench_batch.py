@@ -4,7 +4,7 @@
                                   [--rounds R]               # R interleaved rounds of batch and one-by-one timings
                                   [--set KEY=VALUE ...]      # planner options, e.g. qp_inverse=0 qp_max_iter=500
 
-The batch is `jaxto.sweep.Sweep`: vmapped L tasks at a time (--lanes; default 1 on CPU, 256 on GPU).
+The batch is `jaxto.Sweep`: vmapped L tasks at a time (--lanes; default 1 on CPU, 256 on GPU).
 Times: the cold compile of the batch (AOT) and of one jitted solve; the warm batch; K warm
 jitted solves one by one (the jax back-end; both as `jax.jit(solve)` and vmapped over one task,
 and the faster is the baseline of `throughput_vs_jax`), K warm solves by the osqp back-end (Python loop,

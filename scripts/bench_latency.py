@@ -3,11 +3,11 @@
     python scripts/bench_latency.py [SCENARIO] [--repeat N] [--qp osqp|jax] [--json]
 
 Times, after compilation, (a) the fit of a 0.2 s window of 100 Hz positions (sims.estimation),
-(b) the first plan from the default guess (the pipeline's planner call, jaxto.replanning.Planning:
+(b) the first plan from the default guess (the pipeline's planner call, jaxto.studies.pipeline.Planning:
 the osqp Planner by default; --qp jax: the jitted JitPlanner; the task as the pipeline builds it),
 (c) a re-plan 50 ms later from a moving end-effector, warm-started from the previous plan's x, and
 (d) the same re-plan from the default guess (hot-started: what the re-planning pipeline runs,
-jaxto.replanning).  Medians over N noisy windows; "estimate + re-plan" is (a) + (d).
+jaxto.studies.pipeline).  Medians over N noisy windows; "estimate + re-plan" is (a) + (d).
 """
 from __future__ import annotations
 

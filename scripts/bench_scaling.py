@@ -2,7 +2,7 @@
 
     python scripts/bench_scaling.py [--tasks N] [--rollouts R] [--steps T] [--counts 1 2 4] [--only sweep|robustness]
 
-Sweep: `halt` over N initial speeds (0.45–0.85 m/s) by `jaxto.sweep.Sweep(devices=d)`, warm time
+Sweep: `halt` over N initial speeds (0.45–0.85 m/s) by `jaxto.Sweep(devices=d)`, warm time
 of the second call (the first compiles), tasks/s. Robustness batch: R MJX rollouts of the `halt`
 plan over true speeds ±5 % in one chunk (`jaxto.studies.rollouts.Rollouts(devices=d)`), warm, rollouts/s
 and physics steps/s. Each count is checked against one device (max |Δ objective|, |Δ peak force|).

@@ -6,7 +6,7 @@
 By the osqp Planner or (--planner jit) the jitted JitPlanner (times: warm, after a first compiling
 call); --ipopt adds CasADi + IPOPT (scripts/casadi_peer.py) on each task and the relative difference
 of the objectives, "rel", where both converged.  From the default guess (or, --continuation, warm-started from the frictionless plan: the pipeline's
-jaxto.replanning.Planning), over μ_r ∈ {0, .005, .01, .015, .02} and speeds {0.5, .6, .7, .8} m/s.
+jaxto.studies.pipeline.Planning), over μ_r ∈ {0, .005, .01, .015, .02} and speeds {0.5, .6, .7, .8} m/s.
 --model fixed replaces the planner's smoothed law −μ_r g ẏ/sqrt(|ẏ|² + ε²) by kinetic friction of
 constant direction, −μ_r g m̂ with m̂ the initial motion direction (exact for a halt, which slows
 monotonically along m̂; no switch at ẏ → 0): the test of whether the ε-transition stalls the SQP.

@@ -1,4 +1,4 @@
-"""Batches sharded over devices (`jaxto.sharding`): 4 forced CPU devices give the results of one.
+"""Batches sharded over devices (`jaxto.planning.sharding`): 4 forced CPU devices give the results of one.
 
 XLA_FLAGS must be set before JAX starts, and the suite's JAX already has, so the 4-device case
 runs this file as a script in one subprocess (`child`): a 16-task sweep and a small MJX batch of

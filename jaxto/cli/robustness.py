@@ -28,7 +28,7 @@ def add_arguments(p):
                    help="MuJoCo's C engine or MJX (default: mjx on GPU or with several --devices, c otherwise)")
     p.add_argument("--playback", choices=PLAYBACKS, default="time",
                    help="time: the plan's clock; trigger: contact stage from the measured contact; "
-                        "progress: the plan indexed by the object's measured progress (see README)")
+                        "progress: the plan indexed by the object's measured progress (docs/simulation.md)")
     p.add_argument("--robust", choices=("none", "upper", "select", "formulation"), default="none",
                    help="upper: plan for the top of the spread; select: best of candidate plans by batched evaluation; "
                         "formulation: plan with the [robust] constraints over the spread (scaled limits)")

@@ -27,8 +27,8 @@ class Planner:
         (the whole solve jitted; see `JitPlanner` for jit/vmap from user code), and ``hot_start``
         (osqp; default True): a solve from the default guess solves its first QP on the working sets
         that the last converged such solve's first QP settled on (the default guesses of all tasks
-        share their structure) before asking OSQP for a guess: about 2–3× shorter on a neighbouring
-        task, the same optimum to the tolerances (the first QP is nonconvex, so the path may differ).
+        share their structure) before asking OSQP for a guess (docs/method.md): the same optimum to the
+        tolerances (the first QP is nonconvex, so the path may differ).
         A hot-started solve that does not converge is solved again without.  False: OSQP's guess
         every time."""
         self.structure = structure

@@ -42,8 +42,8 @@ class Structure:
     method: str = "aware"
     goal_velocity: bool = True
     goal_position: bool = False
-    body: object = None           # jaxto.body.Body: the rotating object (object.model = "rigid"); None translates
-    robust: object = None         # jaxto.robust.Robust: the [robust] section's constraints; None: canonical
+    body: object = None           # jaxto.problem.body.Body: the rotating object (object.model = "rigid"); None translates
+    robust: object = None         # jaxto.problem.robust_approach.Robust: the [robust] section's constraints; None: canonical
     friction: bool = True         # derivative patterns with rolling friction (μ_r > 0 allowed); False:
                                   # μ_r = 0 only, a narrower problem (20-35 % faster solves)
 

@@ -1,12 +1,12 @@
 """Direct transcription with the rotating object (object.model = "rigid"): the paper's full object dynamics.
 
 Per knot the translational fields of `Transcription` (y, ẏ, c, ċ, c̈, f, ḟ) and the object's
-orientation θ and angular velocity ω (`jaxto.body`), all on the same trapezoidal scheme; after
+orientation θ and angular velocity ω (`jaxto.problem.body`), all on the same trapezoidal scheme; after
 ΔT and α, per contact stage the tangential share β of the desired force (f_d,l = f_d (n + β t),
 |β| ≤ μ_c: an off-centre push needs friction to steer the torque; β = 0 through the centre),
 and the contact point's surface parameter s when the task leaves it to the planner.
 
-The contact point g_pt = y + R(θ) p_b(s) rides on the rotating surface (`jaxto.surfaces`):
+The contact point g_pt = y + R(θ) p_b(s) rides on the rotating surface (`jaxto.problem.surfaces`):
 in contact c = g_pt, ċ = ẏ + ω × r, c̈ = a + ω̇ × r + ω × (ω × r) with r = R p_b; the push
 direction n = R n_b(s) rotates with it, and with it the unilateral and friction constraints
 and the cd-DS's desired force f_d n.  The contact torque is r × f.  Free knots keep d ≥ 0 with
@@ -193,7 +193,7 @@ class RigidTranscription(Transcription):
         return {"eq": names(self._eq_rows), "ineq": names(self._ineq_rows), "bounds": bounds}
 
     def initial_guess(self, params):
-        """`jaxto.guess` for the translation; θ, ω at their initial values; c blended onto the off-centre point."""
+        """`jaxto.problem.guess` for the translation; θ, ω at their initial values; c blended onto the off-centre point."""
         z = guess.guess(self, params)
         ini, obj = params["initial"], params["object"]
         cp = obj["contact_point"]

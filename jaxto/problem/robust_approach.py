@@ -1,5 +1,5 @@
 """The robust formulation (the scenario's optional ``[robust]`` section): an approach that stays safe
-when the object's true speed differs from the estimate (issue 7).
+when the object's true speed differs from the estimate.
 
 Keys (all optional; no section, no new constraint: the canonical problem is unchanged):
 

@@ -187,7 +187,7 @@ class Transcription:
         return lower, upper
 
     def initial_guess(self, params):
-        """The default first guess: contact timed so that halting fits the workspace (jaxto.guess)."""
+        """The default first guess: contact timed so that halting fits the workspace (jaxto.problem.guess)."""
         return self.pack(guess.guess(self, params))
 
     def coasting_guess(self, params):

@@ -51,8 +51,8 @@ from sims.trace import Trace
 from solvers.result import STATUSES, Result
 
 WINDOW, BUDGET = 0.2, 0.15                   # s
-MIN_STEP = 0.002   # s: the tasks' least ΔT (the scenario's 5 ms keeps a late re-plan's free phase ≥ 50 ms, so that the
-                   # last one predicted the object ≥ 0.1 s ahead: ±0.9 mm rms here, against ±0.55 mm 30 ms ahead)
+MIN_STEP = 0.002   # s: the tasks' least ΔT (the scenario's 5 ms would keep a late re-plan's free phase ≥ 50 ms,
+                   # so the last re-plan would predict the object ≥ 0.1 s ahead, where the fit is less accurate)
 COMMIT = 0.02      # s: no re-plan whose plan in force makes contact sooner than this after t⁺ (10 free knots × MIN_STEP)
 RESERVE = 0.85     # plans use this share of robot.max_acceleration: the planned approach ends turning at the limit,
                    # where a re-plan that finds the object ahead of the previous plan is infeasible; with the reserve
@@ -115,8 +115,8 @@ class Planning:
 
     def restart(self):
         """Back to the warm-up's hot start (no-op before `warm_up`): a run's first plan then does not
-        depend on the run before it (at 0.88 m/s after a 0.66 m/s run, hot-started by that run's last
-        re-plan near contact, the first plan took 26.5 ms instead of 11.7 ms)."""
+        depend on the run before it (a hot start from the last re-plan near contact is a poor one for
+        a run's first plan)."""
         if self._warm is not None:
             self.planner.hot = self._warm
 
