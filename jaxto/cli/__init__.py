@@ -7,6 +7,7 @@ import os
 import sys
 from pathlib import Path
 
+from jaxto.cli.display import choose_gl
 from jaxto.cli.exit_codes import EXIT_BAD_INPUT, EXIT_NOT_CONVERGED, EXIT_OK  # noqa: F401 (re-exported)
 from jaxto.cli.verbs import VERBS
 from jaxto.problem.scenario import ScenarioError
@@ -43,6 +44,7 @@ def enable_compilation_cache():
 def main(argv=None) -> int:
     parser, modules = _parser()
     args = parser.parse_args(argv)
+    choose_gl()                       # before mujoco is imported: headless, MuJoCo renders through EGL
     enable_compilation_cache()
     try:
         return modules[args.verb].run(args)

@@ -139,7 +139,8 @@ def work_buffers(m):
 
 
 def run_one(scene, ref: ArmReference, qpos0, qvel0, playback="time", record=None) -> Trace:
-    """One rollout in float64. record: a dict that receives the sensed force and tick times (for checks)."""
+    """One rollout in float64. record: a dict that receives "sensed", the sensed force and tick times (for checks),
+    and "qpos" (T, nq), the joint positions after each step (for replays)."""
     m = _model(scene)
     d = mujoco.MjData(m)
     d.qpos[:], d.qvel[:] = qpos0, qvel0
@@ -154,6 +155,7 @@ def run_one(scene, ref: ArmReference, qpos0, qvel0, playback="time", record=None
     clock = controller.start_clock(np, 3)
     y_start = np.array(d.qpos[:NO])
     sensed = []
+    qpos = np.zeros((steps, m.nq)) if record is not None else None
     for k in range(steps):
         if k % per == 0:
             clock, fs = c_tick(m, d, scene, ref, clock, k, playback, y_start, (k // per) % every == 0, work)
@@ -163,6 +165,8 @@ def run_one(scene, ref: ArmReference, qpos0, qvel0, playback="time", record=None
         apply_friction(scene, d)
         mujoco.mj_step(m, d)
         c[k], force[k] = d.site_xpos[site] + r * n, c_engine.contact_normal_force(d, n)
+        if qpos is not None:
+            qpos[k] = d.qpos
     if record is not None:
-        record["sensed"] = np.array(sensed)
+        record["sensed"], record["qpos"] = np.array(sensed), qpos
     return Trace(y, yd, c, np.gradient(c, dt, axis=0), force)

@@ -24,14 +24,15 @@ def _model(scene: Scene) -> mujoco.MjModel:
     return scene.model()
 
 
-def run_one(scene: Scene, ref: Reference, qpos0, qvel0, playback="time") -> Trace:
+def run_one(scene: Scene, ref: Reference, qpos0, qvel0, playback="time", record=None) -> Trace:
     """One rollout of a Reference (no batch axis) in float64, played as `playback` (controller.PLAYBACKS).
 
+    record: a dict that receives "qpos" (T, nq), the joint positions after each step (for replays).
     An arm scene (sims.arm.ArmScene) runs the arm's loop (sims.arm_rollout.run_one), same signature.
     """
     if scene.robot == "arm":
         from sims.arm import rollout as arm_rollout
-        return arm_rollout.run_one(scene, ref, qpos0, qvel0, playback)
+        return arm_rollout.run_one(scene, ref, qpos0, qvel0, playback, record)
     m = _model(scene)
     d = mujoco.MjData(m)
     d.qpos[:], d.qvel[:] = qpos0, qvel0
@@ -43,6 +44,7 @@ def run_one(scene: Scene, ref: Reference, qpos0, qvel0, playback="time") -> Trac
     force = np.zeros(steps)
     clock = controller.start_clock(np, nu)
     y_start = np.array(d.qpos[:nu])
+    qpos = np.zeros((steps, m.nq)) if record is not None else None
     for k in range(steps):
         clock = controller.sense(np, playback, ref, clock, k, dt, -n @ (d.qpos[:nu] - y_start))
         row = controller.row_at(np, ref, clock, k * dt, dt)
@@ -52,5 +54,9 @@ def run_one(scene: Scene, ref: Reference, qpos0, qvel0, playback="time") -> Trac
         mujoco.mj_step(m, d)
         force[k] = contact_normal_force(d, n)
         y[k], yd[k], c[k], cd[k] = d.qpos[:nu], d.qvel[:nu], d.qpos[nu:] + r * n, d.qvel[nu:]
+        if qpos is not None:
+            qpos[k] = d.qpos
         clock = controller.latch(np, playback, ref, clock, (k + 1) * dt, c[k], force[k], dt)
+    if record is not None:
+        record["qpos"] = qpos
     return Trace(y, yd, c, cd, force)

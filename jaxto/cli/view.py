@@ -1,0 +1,37 @@
+"""`jaxto view FILE_OR_NAME [--robot point|arm] [--method aware|agnostic|compliance] [--speed V]`.
+
+The replay that `jaxto render` draws, in MuJoCo's interactive viewer (a desktop display needed):
+space pauses and resumes, R or backspace restarts, closing the window ends. Without a display it
+exits 2 and suggests `jaxto render`.
+"""
+from __future__ import annotations
+
+import sys
+
+from jaxto.cli import render as render_verb
+from jaxto.cli.display import GL_FIX, has_display
+from jaxto.cli.exit_codes import EXIT_BAD_INPUT, EXIT_OK
+
+HELP = "replay a plan played in MuJoCo in its interactive viewer (needs a display)"
+NO_DISPLAY = ("jaxto view: no display (DISPLAY and WAYLAND_DISPLAY are unset): the interactive viewer needs a "
+              "desktop; render offscreen instead: jaxto render {scenario} --video OUT.mp4")
+
+
+def add_arguments(p):
+    render_verb.add_arguments(p, verb="view")
+
+
+def run(args) -> int:
+    if not has_display():
+        print(NO_DISPLAY.format(scenario=args.scenario), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    from jaxto.studies import render, viewer
+
+    rp = render.replay(args.scenario, render_verb.robot_name(args.robot), args.method, args.speed)
+    try:
+        viewer.watch(rp)
+    except viewer.ViewerError as e:
+        print(f"jaxto view: error: the viewer did not start ({e}). {GL_FIX}; or render offscreen: "
+              f"jaxto render {args.scenario} --video OUT.mp4", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return EXIT_OK
