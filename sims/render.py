@@ -79,21 +79,25 @@ def extent(model, qposes):
     return lo.min(0), hi.max(0)
 
 
-def fit_camera(model, qposes, right, points=(), aspect=4 / 3, elevation=-25.0, margin=1.1) -> Camera:
+def fit_camera(model, qposes, right, points=(), aspect=4 / 3, elevation=-25.0, margin=1.08) -> Camera:
     """A free camera looking across `right` (a horizontal direction that runs left to right in the frame), from
-    `elevation` degrees, that frames every geom (its bounding sphere) over qposes (K, nq) and the extra
-    `points` (each (3,)), with `margin`; aspect: width / height of the frame."""
+    `elevation` degrees, at the distance where every geom (its bounding sphere) over qposes (K, nq) and the
+    extra `points` (each (3,)) are in view, `margin` times further; aspect: width / height of the frame."""
     lo, hi = extent(model, qposes)
     pts = np.concatenate([np.stack([lo, hi]), np.reshape(np.asarray(points, float), (-1, 3))])
-    corners = np.array([[pts[i, 0], pts[j, 1], pts[k, 2]] for i in (pts[:, 0].argmin(), pts[:, 0].argmax())
-                        for j in (pts[:, 1].argmin(), pts[:, 1].argmax()) for k in (pts[:, 2].argmin(), pts[:, 2].argmax())])
+    lo, hi = pts.min(0), pts.max(0)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
     u = np.asarray(right, float) * np.array([1.0, 1.0, 0.0])
-    u /= np.linalg.norm(u)
-    centre = (corners.min(0) + corners.max(0)) / 2
-    width, height = np.ptp(corners @ u), np.ptp(corners[:, 2])
+    az, el = np.arctan2(u[1], u[0]) + np.pi / 2, np.radians(elevation)
+    forward = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])    # MuJoCo's free camera
+    up = np.array([-np.sin(el) * np.cos(az), -np.sin(el) * np.sin(az), np.cos(el)])
+    side = np.cross(forward, up)
+    centre = (lo + hi) / 2
+    rel = corners - centre
     half = np.tan(np.radians(model.vis.global_.fovy) / 2)
-    distance = margin * max(width / (2 * half * aspect), height / (2 * half))
-    return Camera(tuple(centre), float(distance), float(np.degrees(np.arctan2(u[1], u[0])) + 90.0), elevation)
+    # a corner at depth d + rel·forward is in view when |rel·side| ≤ depth·half·aspect and |rel·up| ≤ depth·half
+    need = np.maximum(np.abs(rel @ side) / (half * aspect), np.abs(rel @ up) / half) - rel @ forward
+    return Camera(tuple(centre), float(margin * need.max()), float(np.degrees(az)), elevation)
 
 
 _KINDS = {"capsule": mujoco.mjtGeom.mjGEOM_CAPSULE, "arrow": mujoco.mjtGeom.mjGEOM_ARROW}

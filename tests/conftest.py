@@ -1,7 +1,10 @@
 import jax
 import pytest
 
+from jaxto.cli.display import choose_gl
+
 jax.config.update("jax_enable_x64", True)
+choose_gl()          # headless, MuJoCo renders through EGL: set before any test imports mujoco
 
 
 @pytest.fixture(scope="session")

@@ -83,6 +83,9 @@ def run(args) -> int:
     if args.out:
         write_runs(args.out, runs)
         log(f"wrote {args.out}/force.png, positions.png, experiment_*.csv, summary.json")
+        from jaxto.studies import study_keyframes
+        if strips := study_keyframes.write_runs(args.out, ex.scene, ex.params, runs, log):
+            log(f"wrote {', '.join(os.path.basename(p) for p in strips)}")
     return EXIT_OK if all(s["plan_status"] == "converged" for s, _ in runs) else EXIT_NOT_CONVERGED
 
 

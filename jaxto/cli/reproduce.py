@@ -54,5 +54,8 @@ def run(args) -> int:
     summary["scene"] = {**dataclasses.asdict(sim.scene), "robot": sim.scene.robot, "engine": engine}
     reproduce_report.write_all(args.out, summary, curves)
     log(f"wrote {args.out}/summary.json, REPORT.md, figures and CSV")
+    from jaxto.studies import study_keyframes
+    if strips := study_keyframes.write_methods(args.out, "halt", args.robot, {"aware": (aware, params)}, log):
+        log(f"wrote {', '.join(os.path.basename(p) for p in strips)}")
     statuses = [aware.status, summary["agnostic"]["plan_status"], *hp["halt_push"]["status"], *hp["halt_push_goal"]["status"]]
     return EXIT_OK if all(s == "converged" for s in statuses) else EXIT_NOT_CONVERGED

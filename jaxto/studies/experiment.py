@@ -158,5 +158,6 @@ class Experiment:
                   "planned_force": np.asarray(out.refs[0].fn, np.float64),
                   "object": out.trace.y[0] @ u, "object_velocity": out.trace.yd[0] @ u, "ee": out.trace.c[0] @ u,
                   "object_face": out.trace.y[0] @ u + self.scene.half_size,
-                  "sample_time": out.samples[0][0], "sample_object": out.samples[0][1] @ u}
+                  "sample_time": out.samples[0][0], "sample_object": out.samples[0][1] @ u,
+                  "trace": out.trace}     # (2, T, ...): the aware member, then compliance (the keyframes)
         return summary, curves

@@ -101,7 +101,7 @@ def _rank(label):
 def keyframes(rp: Replay, count=7) -> list:
     """[(row, label)] of at most `count` frames in time order: start, approach, first contact, peak force,
     apart (a tip–face gap over APART after the peak), halted (the object slower than metrics.HALT_SPEED
-    from then on), end. Moments within 2 % of the duration share a frame (labels joined by ", "); the
+    from then on and against the tip at the end, as sims.metrics has it), end. Moments within 2 % of the duration share a frame (labels joined by ", "); the
     longest gaps between frames are split until there are `count`, the least telling (PRIORITY) left out
     when there are more."""
     f, T = np.nan_to_num(rp.trace.force), len(rp.qpos)
@@ -125,7 +125,7 @@ def keyframes(rp: Replay, count=7) -> list:
         apart = np.flatnonzero(gap[kp:] > APART)
         moving = np.flatnonzero(np.linalg.norm(rp.trace.yd[kc:], axis=-1) >= metrics.HALT_SPEED)
         halt = kc + (int(moving[-1]) + 1 if len(moving) else 0)
-        late = [(halt, "halted")] if halt < T else []
+        late = [(halt, "halted")] if halt < T and gap[-1] <= metrics.LOST_GAP else []
         late += [(kp + int(apart[0]), "apart")] if len(apart) else []
         for k, label in sorted(late):
             mark(k, label)
