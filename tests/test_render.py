@@ -168,6 +168,13 @@ def test_view_without_a_display_exits_2_suggesting_render(monkeypatch, capsys):
     assert "\n" not in err and "no display" in err and "jaxto render halt" in err
 
 
+def test_view_whose_viewer_does_not_start_exits_2_suggesting_render(monkeypatch, capsys):
+    monkeypatch.setenv("DISPLAY", ":987")               # no such X server
+    assert cli.main(["view", "halt"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "did not start" in err and "jaxto render halt" in err
+
+
 def test_headless_gl_is_egl_unless_set_or_displayed(monkeypatch):
     monkeypatch.setattr(display.platform, "system", lambda: "Linux")
     env = {}

@@ -19,7 +19,8 @@ HELP = "render a plan played in MuJoCo: keyframe strip (PNG) and real-time video
 EXTRA = 'the render extra is not installed: pip install ".[render]" (imageio, imageio-ffmpeg)'
 
 
-def add_arguments(p, verb="render"):
+def replay_arguments(p):
+    """The flags that choose the replay (shared with `jaxto view`)."""
     p.add_argument("scenario", metavar="FILE_OR_NAME")
     p.add_argument("--robot", choices=("point", "floating", "arm"), default="point",
                    help="point (alias floating): the end-effector body on slide joints; arm: the 7-joint LWR arm")
@@ -27,12 +28,15 @@ def add_arguments(p, verb="render"):
                    help="the impact-aware plan, the impact-agnostic plan, or compliance-only (K = 10 N/m, no plan)")
     p.add_argument("--speed", type=float, metavar="V", help="the object's initial speed, m/s, planned for "
                                                             "(default: the scenario's)")
-    if verb == "render":
-        p.add_argument("--keyframes", metavar="OUT.png", help="the keyframe strip (PNG)")
-        p.add_argument("--video", metavar="OUT.mp4|OUT.gif", help="the real-time video (MP4 or GIF)")
-        p.add_argument("--size", type=int, nargs=2, default=(640, 480), metavar=("W", "H"),
-                       help="frame size in pixels (default 640 480)")
-        p.add_argument("--fps", type=int, default=30, metavar="N", help="video frames per second (default 30)")
+
+
+def add_arguments(p):
+    replay_arguments(p)
+    p.add_argument("--keyframes", metavar="OUT.png", help="the keyframe strip (PNG)")
+    p.add_argument("--video", metavar="OUT.mp4|OUT.gif", help="the real-time video (MP4 or GIF)")
+    p.add_argument("--size", type=int, nargs=2, default=(640, 480), metavar=("W", "H"),
+                   help="frame size in pixels (default 640 480)")
+    p.add_argument("--fps", type=int, default=30, metavar="N", help="video frames per second (default 30)")
 
 
 def robot_name(robot):

@@ -8,17 +8,19 @@ from __future__ import annotations
 
 import sys
 
-from jaxto.cli import render as render_verb
-from jaxto.cli.display import GL_FIX, has_display
+from jaxto.cli.display import has_display
 from jaxto.cli.exit_codes import EXIT_BAD_INPUT, EXIT_OK
+from jaxto.cli.render import replay_arguments, robot_name
 
 HELP = "replay a plan played in MuJoCo in its interactive viewer (needs a display)"
 NO_DISPLAY = ("jaxto view: no display (DISPLAY and WAYLAND_DISPLAY are unset): the interactive viewer needs a "
               "desktop; render offscreen instead: jaxto render {scenario} --video OUT.mp4")
+FAILED = ("jaxto view: error: the viewer did not start ({error}): it needs a desktop display with OpenGL; "
+          "render offscreen instead: jaxto render {scenario} --video OUT.mp4")
 
 
 def add_arguments(p):
-    render_verb.add_arguments(p, verb="view")
+    replay_arguments(p)
 
 
 def run(args) -> int:
@@ -27,11 +29,11 @@ def run(args) -> int:
         return EXIT_BAD_INPUT
     from jaxto.studies import render, viewer
 
-    rp = render.replay(args.scenario, render_verb.robot_name(args.robot), args.method, args.speed)
     try:
+        viewer.open_display()
+        rp = render.replay(args.scenario, robot_name(args.robot), args.method, args.speed)
         viewer.watch(rp)
     except viewer.ViewerError as e:
-        print(f"jaxto view: error: the viewer did not start ({e}). {GL_FIX}; or render offscreen: "
-              f"jaxto render {args.scenario} --video OUT.mp4", file=sys.stderr)
+        print(FAILED.format(error=e, scenario=args.scenario), file=sys.stderr)
         return EXIT_BAD_INPUT
     return EXIT_OK

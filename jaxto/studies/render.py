@@ -143,21 +143,25 @@ def keyframes(rp: Replay, count=7) -> list:
 
 class Stage:
     """What a frame of a Replay shows, for any viewer: its own model (sims.render.staged: box and tip painted),
-    a camera from the side of the motion fitted to the replay for frames of `aspect` (width / height), the
-    constant decor (the table under the object, the translucent workspace box) and each row's decor."""
+    the constant decor (the table under the object, the translucent workspace box), each row's decor, and
+    a camera from the side of the motion that frames the whole replay."""
 
-    def __init__(self, rp: Replay, aspect=4 / 3):
+    def __init__(self, rp: Replay):
         self.rp, self.model = rp, render.staged(rp.scene.xml(), {"box": BOX, "tip": TIP})
         lo, hi = (np.asarray(a, float) for a in rp.workspace)
         self.rod = rp.scene.robot != "arm"
         rows = slice(None, None, max(1, len(rp.qpos) // 50))
         every, back = rp.qpos[rows], rp.trace.c[rows] - (rp.scene.tip_radius + ROD_LENGTH * self.rod) * rp.normal
-        self.camera = render.fit_camera(self.model, every, -rp.normal, (lo, hi, *back), aspect)
+        self._framed = every, (lo, hi, *back)
         floor = float(rp.trace.y[0, 2]) - rp.scene.half_size - 1e-3
         span_lo, span_hi = render.extent(self.model, every)
         table = render.Decor("box", [span_lo[0] - 0.3, span_lo[1] - 0.3, floor - 0.02],
                              [span_hi[0] + 0.3, span_hi[1] + 0.3, floor], TABLE)
         self.decor = (table, render.Decor("box", lo - 1e-3, hi + 1e-3, WORKSPACE))   # 1 mm out: no z-fighting
+
+    def camera(self, aspect=4 / 3) -> render.Camera:
+        """The camera for frames of `aspect` (width / height)."""
+        return render.fit_camera(self.model, self._framed[0], -self.rp.normal, self._framed[1], aspect)
 
     def decor_at(self, k) -> list:
         """Row k's decor: the point end-effector's rod behind its tip, the measured force's arrow over the contact."""
@@ -177,8 +181,8 @@ class Renderer:
     without an OpenGL context."""
 
     def __init__(self, rp: Replay, width=640, height=480):
-        self.rp, self.stage = rp, Stage(rp, width / height)
-        self.frames = render.Frames(self.stage.model, width, height, self.stage.camera, self.stage.decor)
+        self.rp, self.stage = rp, Stage(rp)
+        self.frames = render.Frames(self.stage.model, width, height, self.stage.camera(width / height), self.stage.decor)
 
     def frame(self, k) -> np.ndarray:
         return self.frames.frame(self.rp.qpos[k], self.stage.decor_at(k))

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 
@@ -16,9 +17,21 @@ class ViewerError(RuntimeError):
     """The viewer could not open its window (no display, no OpenGL)."""
 
 
+def open_display():
+    """Initialise GLFW (the viewer's windows) here, where a failure raises ViewerError: in the viewer's own
+    thread it ends the process."""
+    import glfw
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ok = glfw.init()
+    if not ok:
+        raise ViewerError(str(caught[-1].message) if caught else "GLFW could not be initialised")
+
+
 def watch(rp: Replay):
     """Show the replay in real time until the window is closed: space pauses and resumes, R or backspace
-    restarts; at the end the last row stays. Raises ViewerError when the viewer does not start."""
+    restarts; at the end the last row stays (the viewer's panels: Tab, Shift+Tab). Raises ViewerError when
+    the viewer does not start."""
     import mujoco
     import mujoco.viewer
 
@@ -32,12 +45,16 @@ def watch(rp: Replay):
         elif code in RESTART:
             state["restart"] = True
 
+    open_display()
     try:
-        handle = mujoco.viewer.launch_passive(stage.model, data, key_callback=key)
+        handle = mujoco.viewer.launch_passive(stage.model, data, key_callback=key, show_left_ui=False,
+                                              show_right_ui=False)
     except Exception as e:          # glfw's and the viewer's own errors
         raise ViewerError(f"{type(e).__name__}: {e}") from e
-    cam, dt, last = stage.camera, rp.scene.timestep, len(rp.qpos) - 1
+    dt, last = rp.scene.timestep, len(rp.qpos) - 1
     with handle:
+        view = handle.viewport
+        cam = stage.camera(view.width / view.height if view is not None and view.height > 0 else 4 / 3)
         handle.cam.lookat[:], handle.cam.distance = cam.lookat, cam.distance
         handle.cam.azimuth, handle.cam.elevation = cam.azimuth, cam.elevation
         shown, tick = 0.0, time.perf_counter()
