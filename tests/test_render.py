@@ -182,3 +182,32 @@ def test_headless_gl_is_egl_unless_set_or_displayed(monkeypatch):
     assert display.choose_gl({"MUJOCO_GL": "osmesa"}) == "osmesa"
     assert display.choose_gl({"DISPLAY": ":0"}) is None
     assert display.choose_gl({"WAYLAND_DISPLAY": "wayland-0"}) is None
+
+
+def test_study_keyframes_one_per_method(halt, agnostic_plan, tmp_path):
+    from jaxto.studies import study_keyframes
+    _, params, plan = halt
+    lines = []
+    paths = study_keyframes.write_methods(str(tmp_path), "halt", "floating",
+                                          {"aware": (plan, params), "agnostic": agnostic_plan}, lines.append)
+    assert [p.rsplit("/", 1)[1] for p in paths] == [f"keyframes_{m}.png" for m in render.METHODS] and not lines
+    assert all((tmp_path / f"keyframes_{m}.png").stat().st_size > 10_000 for m in render.METHODS)
+
+
+def test_study_keyframes_are_skipped_in_one_line_without_the_extra(monkeypatch, tmp_path):
+    from jaxto.studies import study_keyframes
+    monkeypatch.setattr(render, "available", lambda: False)
+    lines = []
+    assert study_keyframes.write_methods(str(tmp_path), "halt", "floating", {}, lines.append) == []
+    assert study_keyframes.write_runs(str(tmp_path), None, {}, [], lines.append) == []
+    assert lines == [study_keyframes.SKIPPED] * 2 and 'pip install ".[render]"' in lines[0]
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_point_rollout_replays_from_its_trace(halt, aware):
+    from jaxto.studies import study_keyframes
+    _, params, _ = halt
+    rp = study_keyframes.from_trace(aware.scene, aware.trace, aware.planned_force, params, "aware", "converged")
+    np.testing.assert_allclose(rp.qpos, aware.qpos, atol=1e-12)
+    np.testing.assert_allclose(rp.normal, aware.normal)
+    assert render.keyframes(rp) == render.keyframes(aware)
