@@ -142,6 +142,11 @@ def test_render_bad_value_exits_2_naming_it(argv, flag, capsys):
     assert flag in capsys.readouterr().err
 
 
+def test_a_rotating_object_is_refused_naming_its_model(capsys):
+    assert cli.main(["render", "halt_offcentre"]) == 2
+    assert 'object.model = "rigid"' in capsys.readouterr().err
+
+
 def test_render_without_the_extra_exits_2_saying_how_to_install(monkeypatch, capsys):
     import importlib.util
     find = importlib.util.find_spec
@@ -211,3 +216,11 @@ def test_a_point_rollout_replays_from_its_trace(halt, aware):
     np.testing.assert_allclose(rp.qpos, aware.qpos, atol=1e-12)
     np.testing.assert_allclose(rp.normal, aware.normal)
     assert render.keyframes(rp) == render.keyframes(aware)
+
+
+def test_experiment_keyframes_of_the_arm_are_skipped_in_one_line(tmp_path):
+    from jaxto.studies import study_keyframes
+    from sims.arm.scene import ArmScene
+    lines = []
+    assert study_keyframes.write_runs(str(tmp_path), ArmScene(), {}, [], lines.append) == []
+    assert len(lines) == 1 and "arm" in lines[0] and "jaxto render" in lines[0]

@@ -56,6 +56,12 @@ def available() -> bool:
     return importlib.util.find_spec("imageio") is not None
 
 
+def _translating(structure):
+    if structure.body is not None:
+        raise scenario.ScenarioError('render: the rotating object (object.model = "rigid") is not rendered; '
+                                     "its replay is jaxto.studies.rigid_scenes")
+
+
 def replay(source, robot="floating", method="aware", speed=None, hold=1.0) -> Replay:
     """Plan `source` (a scenario file or built-in name) with `method` (METHODS) and `play` it.
 
@@ -66,6 +72,7 @@ def replay(source, robot="floating", method="aware", speed=None, hold=1.0) -> Re
         raise scenario.ScenarioError(f"--method: one of {METHODS} (got {method!r})")
     if speed is not None and not (np.isfinite(speed) and speed > 0):
         raise scenario.ScenarioError(f"--speed: must be a positive number of m/s (got {speed})")
+    _translating(scenario.load(source)[0])
     planner, params = robustness.agnostic_planner(source) if method == "agnostic" else Planner.from_scenario(source)
     if speed is not None:
         v = np.asarray(params["initial"]["velocity"], float)
@@ -77,7 +84,9 @@ def play(plan, params, robot="floating", method="aware", hold=1.0) -> Replay:
     """Play the plan of the task `params` in MuJoCo's C engine for its duration and `hold` seconds more.
 
     method "compliance": instead of the plan, wait at c0 with K = robustness.COMPLIANCE_STIFFNESS (the
-    plan gives the scene and the duration)."""
+    plan gives the scene and the duration). A rotating object's plan (object.model = "rigid") raises
+    ScenarioError: its scene (sims.rigid) is not rendered."""
+    _translating(plan.structure)
     sc = scenes.scene(plan, params, robot)
     steps = scenes.steps_for([plan], sc, hold)
     if method == "compliance":

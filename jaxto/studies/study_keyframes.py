@@ -1,6 +1,7 @@
 """Keyframe strips of the studies' rollouts (`jaxto reproduce --out`, `jaxto experiment --out`): one per method compared."""
 from __future__ import annotations
 
+import functools
 import os
 
 import numpy as np
@@ -14,6 +15,19 @@ from sims.trace import Trace
 SKIPPED = 'keyframes skipped: the render extra is not installed (pip install ".[render]")'
 
 
+def _write(strips, log) -> list:
+    """Write each (path, make_replay, title) strip; at an OpenGL failure, one line and no more. The paths written."""
+    written = []
+    for path, make, title in strips:
+        try:
+            render.write_keyframes(path, make(), title=title)
+        except GLError as e:
+            log(f"keyframes skipped: {e}")
+            break
+        written.append(path)
+    return written
+
+
 def write_methods(out, source, robot, plans, log=print, methods=render.METHODS) -> list:
     """out/keyframes_METHOD.png for each method of `source` replayed in the C engine on `robot`.
 
@@ -23,18 +37,12 @@ def write_methods(out, source, robot, plans, log=print, methods=render.METHODS) 
     if not render.available():
         log(SKIPPED)
         return []
-    written = []
-    for method in methods:
+
+    def make(method):
         given = plans.get("aware" if method == "compliance" else method)
-        rp = render.play(*given, robot, method) if given else render.replay(source, robot, method)
-        path = os.path.join(out, f"keyframes_{method}.png")
-        try:
-            render.write_keyframes(path, rp, title=f"{source}: {method}, {robot}")
-        except GLError as e:
-            log(f"keyframes skipped: {e}")
-            return written
-        written.append(path)
-    return written
+        return lambda: render.play(*given, robot, method) if given else render.replay(source, robot, method)
+
+    return _write(((os.path.join(out, f"keyframes_{m}.png"), make(m), f"{source}: {m}, {robot}") for m in methods), log)
 
 
 def from_trace(scene: Scene, trace: Trace, planned_force, params, method, status="") -> render.Replay:
@@ -58,19 +66,17 @@ def write_runs(out, scene, params, runs, log=print) -> list:
     if not isinstance(scene, Scene):
         log(f"keyframes skipped: a Trace does not hold the {scene.robot}'s joint angles (jaxto render replays it)")
         return []
-    written = []
-    for summary, curves in runs:
-        tr = curves["trace"]
-        loop = "replan" if summary["replan_hz"] else "open_loop"
-        for b, (name, planned) in enumerate(((loop, curves["planned_force"]), ("compliance", None))):
-            one = Trace(*(a[b] for a in tr))
-            rp = from_trace(scene, one, np.zeros(len(one.force)) if planned is None else planned, params,
-                            "compliance" if planned is None else "aware", "" if planned is None else summary["plan_status"])
-            path = os.path.join(out, f"keyframes_{summary['speed']:.2f}_{name}.png")
-            try:
-                render.write_keyframes(path, rp, title=f"experiment {summary['speed']:.2f} m/s: {name.replace('_', ' ')}")
-            except GLError as e:
-                log(f"keyframes skipped: {e}")
-                return written
-            written.append(path)
-    return written
+
+    def strips():
+        for summary, curves in runs:
+            aware = "replan" if summary["replan_hz"] else "open_loop"
+            tr, v = curves["trace"], summary["speed"]
+            for b, name in enumerate((aware, "compliance")):
+                one = Trace(*(a[b] for a in tr))
+                planned = curves["planned_force"] if b == 0 else np.zeros(len(one.force))
+                method, status = ("aware", summary["plan_status"]) if b == 0 else ("compliance", "")
+                yield (os.path.join(out, f"keyframes_{v:.2f}_{name}.png"),
+                       functools.partial(from_trace, scene, one, planned, params, method, status),
+                       f"experiment {v:.2f} m/s: {name.replace('_', ' ')}")
+
+    return _write(strips(), log)
