@@ -12,6 +12,7 @@ import importlib.util
 import os
 import sys
 
+from jaxto.cli.display import GL_FIX
 from jaxto.cli.exit_codes import EXIT_BAD_INPUT, EXIT_NOT_CONVERGED, EXIT_OK
 from jaxto.problem.scenario import ScenarioError
 
@@ -68,7 +69,6 @@ def run(args) -> int:
     if missing := missing_extra(args.video):
         print(f"jaxto render: error: {missing}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    from jaxto.cli.display import GL_FIX
     from jaxto.studies import render
     from sims.render import GLError
 
