@@ -30,6 +30,8 @@ class Engine(NamedTuple):
     """How one engine plays one scene type."""
     rollout: Callable   # (scene, playback, batch) → the batched rollout function of `rollout` below
     stepper: Callable   # (scene, qpos0 (B, nq), qvel0 (B, nv), segment) → a stepper (`stepper` below)
+    run_one: Callable | None = None   # (scene, reference, qpos0, qvel0, playback, record) → Trace: one rollout
+                                      # that records its joint positions (`replay` below); None: the engine can't
 
 
 def default_engine(scene) -> str:
@@ -62,6 +64,18 @@ def stepper(scene, engine, qpos0, qvel0, segment):
     multiple of `segment`, the length of its one compiled scan) and returns those steps' Trace
     rows (B, steps, …), recorded after each step; `latched` (B,) says which measured contact."""
     return engine_of(scene, engine).stepper(scene, qpos0, qvel0, segment)
+
+
+def replay(scene, ref, qpos0, qvel0, playback="time", engine="c"):
+    """One rollout of the scene's reference ref (no batch axis) from qpos0 (nq,), qvel0 (nv,) that records the
+    joint positions, for renders and viewers: (Trace (T, …), qpos (T, nq)), rows after each step."""
+    run = engine_of(scene, engine).run_one
+    if run is None:
+        raise ValueError(f"engine {engine!r} does not record joint positions; replay in one of "
+                         f"{tuple(k for k, e in scene.engines.items() if e.run_one is not None)}")
+    record = {}
+    trace = run(scene, ref, qpos0, qvel0, playback, record)
+    return trace, record["qpos"]
 
 
 def serial(run_one) -> Callable:

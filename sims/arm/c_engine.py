@@ -50,7 +50,8 @@ def work_buffers(m):
 def run_one(scene, ref: ArmReference, qpos0, qvel0, playback="time", record=None) -> Trace:
     """One rollout of an ArmReference from qpos0 (nq,), qvel0 (nv,), played as `playback`: the Trace (T, …).
 
-    record: a dict that receives "sensed", rows (time, sensed n·f, solved n·f) at each sensor read (for checks)."""
+    record: a dict that receives "sensed", rows (time, sensed n·f, solved n·f) at each sensor read (for checks),
+    and "qpos" (T, nq), the joint positions after each step (for replays)."""
     m = engines.model(scene)
     d = mujoco.MjData(m)
     d.qpos[:], d.qvel[:] = qpos0, qvel0
@@ -65,6 +66,7 @@ def run_one(scene, ref: ArmReference, qpos0, qvel0, playback="time", record=None
     clock = controller.start_clock(np, 3)
     y_start = np.array(d.qpos[:NQ_OBJECT])
     sensed = []
+    qpos = np.zeros((steps, m.nq)) if record is not None else None
     for k in range(steps):
         if k % per == 0:
             clock, fs = tick(m, d, scene, ref, clock, k, playback, y_start, (k // per) % every == 0, work)
@@ -74,8 +76,10 @@ def run_one(scene, ref: ArmReference, qpos0, qvel0, playback="time", record=None
         apply_friction(scene, d)
         mujoco.mj_step(m, d)
         c[k], force[k] = d.site_xpos[site] + r * n, c_normal_force(d, n)
+        if qpos is not None:
+            qpos[k] = d.qpos
     if record is not None:
-        record["sensed"] = np.array(sensed)
+        record["sensed"], record["qpos"] = np.array(sensed), qpos
     return Trace(y, yd, c, np.gradient(c, dt, axis=0), force)
 
 

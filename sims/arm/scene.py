@@ -48,7 +48,7 @@ class ArmScene:
     """The arm's scene (its fields in SI units); the sims.robots name "arm"."""
     robot: ClassVar[str] = "arm"          # the robot's name in study summaries
     dimensions: ClassVar[tuple] = (3,)     # the values `dim` may take
-    engines: ClassVar[dict] = {"c": Engine(c_engine.make_rollout, ArmCStepper),
+    engines: ClassVar[dict] = {"c": Engine(c_engine.make_rollout, ArmCStepper, c_engine.run_one),
                                "mjx": Engine(mjx_engine.make_rollout, ArmMjxStepper)}
 
     dim: int = 3

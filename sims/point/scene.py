@@ -33,7 +33,7 @@ class Scene:
     robot: ClassVar[str] = "floating"      # the robot's name in study summaries
     dimensions: ClassVar[tuple] = (1, 2, 3)  # the values `dim` may take
     engines: ClassVar[dict] = {"mjx": Engine(mjx_engine.make_rollout, MjxStepper),
-                               "c": Engine(c_engine.make_rollout, CStepper)}
+                               "c": Engine(c_engine.make_rollout, CStepper, c_engine.run_one)}
 
     dim: int = 3
     object_mass: float = 20.0
