@@ -73,13 +73,7 @@ class Structure:
     @cached_property
     def stages(self) -> tuple[int, ...]:
         """Contact stages in order of first appearance; one α each (none when agnostic)."""
-        if self.method == "agnostic":
-            return ()
-        out = []
-        for p in self.phases:
-            if p.mode == CONTACT and p.stage not in out:
-                out.append(p.stage)
-        return tuple(out)
+        return () if self.method == "agnostic" else self.force_stages
 
     @cached_property
     def force_stages(self) -> tuple[int, ...]:

@@ -127,9 +127,7 @@ class RigidTranscription(Transcription):
         kin = self.kinematics(z, params)
         y, c, cd, f = z["y"], z["c"], z["cd"], z["f"]
         rob = params["robot"]
-        i = self._trans_seg
-        jump = cd[i + 1] - cd[i]
-        rows = [("velocity jump", jump - rob["velocity_jump"]), ("velocity jump", -jump - rob["velocity_jump"])]
+        rows = self._velocity_jump_rows(cd, rob)
         j = self._free_knot
         local = jnp.einsum("kji,kj->ki", kin["R"][j], c[j] - y[j])
         sdf = jax.vmap(lambda p: surfaces.signed_distance(self.body.shape, p, params["object"]))(local)

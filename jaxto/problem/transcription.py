@@ -133,15 +133,19 @@ class Transcription:
     def ineq(self, x, params):
         return jnp.concatenate([r.ravel() for _, r in self._ineq_rows(x, params)])
 
+    def _velocity_jump_rows(self, cd, robot):
+        """|ċ⁺ − ċ⁻| ≤ robot.velocity_jump at every mode transition, as two row groups ≤ 0."""
+        i = self._trans_seg
+        jump = cd[i + 1] - cd[i]
+        return [("velocity jump", jump - robot["velocity_jump"]), ("velocity jump", -jump - robot["velocity_jump"])]
+
     def _ineq_rows(self, x, params):
         """(group name, rows ≤ 0) of every inequality group, in the order of ineq()."""
         z = self.unpack(x)
         nrm = physics.contact_normal(params)
         y, c, cd, f = z["y"], z["c"], z["cd"], z["f"]
         rob = params["robot"]
-        i = self._trans_seg
-        jump = cd[i + 1] - cd[i]
-        rows = [("velocity jump", jump - rob["velocity_jump"]), ("velocity jump", -jump - rob["velocity_jump"])]
+        rows = self._velocity_jump_rows(cd, rob)
         j = self._free_knot
         rows += [("non-penetration", -physics.signed_distance(c[j], y[j], params))]
         j = self._contact_knot
