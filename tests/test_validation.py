@@ -44,6 +44,10 @@ RULES = [   # (scenario, path, value, key named first, words of the message)
     ("halt", "robot.max_acceleration", -1.0, "robot.max_acceleration", "positive"),
     ("halt", "robot.max_force", 0, "robot.max_force", "positive"),
     ("halt", "robot.velocity_jump", -0.1, "robot.velocity_jump", "not be negative"),
+    ("halt", "robot.max_stiffness", 0.0, "robot.max_stiffness", "positive"),
+    ("halt", "robot.max_stiffness", -500.0, "robot.max_stiffness", "positive"),
+    ("halt", "robot.max_stiffness", INF, "robot.max_stiffness", "finite"),
+    ("halt", "robot.max_stiffness", "stiff", "robot.max_stiffness", "number"),
     ("halt", "object.rolling_friction", -0.1, "object.rolling_friction", "not be negative"),
     ("halt", "cost.acceleration", -1e-2, "cost.acceleration", "not be negative"),
     ("halt", "force.desired", 0.0, "force.desired (stage -1)", "positive"),
@@ -134,6 +138,7 @@ def test_rule_names_the_key(name, path, value, key, words):
     ("halt", "goal", {"position": [0.0, 0.3, 0.0]}),
     ("push", "phase", [FREE, DOWN, DOWN, UP, FREE]),
     ("halt", "object", {}),                                   # all defaults
+    ("halt", "robot.max_stiffness", 5000),
 ])
 def test_valid_variants_pass(name, path, value):
     structure, params = scenario.parse(put(RAW[name], path, value))
@@ -203,6 +208,21 @@ def test_params_pytree_shape_and_missing_keys():
     bad = {**params, "cost": {k: v for k, v in params["cost"].items() if k != "force"}}
     with pytest.raises(ValueError, match=r"^cost\.force: missing"):
         scenario.check_params(bad, structure)
+
+
+def test_the_stiffness_limit_is_optional_and_static():
+    structure, params = scenario.load("halt")
+    assert not structure.stiffness_limit and "max_stiffness" not in params["robot"]
+    limited, with_limit = scenario.parse(put(RAW["halt"], "robot.max_stiffness", 5000.0))
+    assert limited.stiffness_limit and float(with_limit["robot"]["max_stiffness"]) == 5000.0
+    set_structure, set_params = scenario.with_stiffness_limit(structure, params, 5000.0)
+    assert set_structure == limited and float(set_params["robot"]["max_stiffness"]) == 5000.0
+    with pytest.raises(ValueError, match=r"^robot\.max_stiffness: this planner was built without"):
+        scenario.check_params(with_limit, structure)
+    with pytest.raises(ValueError, match=r"^robot\.max_stiffness: missing"):
+        scenario.check_params(params, limited)
+    with pytest.raises(ValueError, match=r"^robot\.max_stiffness: must be positive"):
+        scenario.check_params(scenario.set_path(with_limit, "robot.max_stiffness", -1.0), limited)
 
 
 def test_params_checks_skip_under_tracing():

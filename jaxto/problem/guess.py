@@ -81,7 +81,7 @@ def approach(s, params):
     hi_m = jnp.sum(jnp.maximum(rob["workspace_hi"] * m, rob["workspace_lo"] * m))
     lo_m = jnp.sum(jnp.minimum(rob["workspace_hi"] * m, rob["workspace_lo"] * m))
     extent = jnp.sum(jnp.abs(rob["workspace_hi"] - rob["workspace_lo"]) * jnp.abs(m))
-    a_lo, a_hi = jnp.log(params["force"]["alpha"][0]), jnp.log(params["force"]["alpha"][1])
+    a_lo, a_hi = (jnp.log(a) for a in physics.alpha_range(s, params))
     n_free = sum(p.knots for p in s.phases[: _first_contact_phase(s)])
     face0 = ini["position"] @ m + b
     furthest = (1 - ARRIVAL**2) / 2 * speed**2 / jnp.maximum(decel, 1e-12)   # where it keeps ARRIVAL of its speed

@@ -46,6 +46,7 @@ class Structure:
     robust: object = None         # jaxto.robust.Robust: the [robust] section's constraints; None: canonical
     friction: bool = True         # derivative patterns with rolling friction (μ_r > 0 allowed); False:
                                   # μ_r = 0 only, a narrower problem (20-35 % faster solves)
+    stiffness_limit: bool = False  # robot.max_stiffness given: α_l ≤ √(K_max / M) (physics.alpha_range)
 
     def __post_init__(self):
         if self.dim not in (1, 2, 3):

@@ -68,6 +68,17 @@ def stiffness(alpha, mass):
     return mass * alpha**2
 
 
+def alpha_range(structure, params):
+    """(α_lo, α_hi) [1/s] of every contact stage: `force.alpha`, capped by √(K_max / M) where the structure
+    has a stiffness limit (K_max = robot.max_stiffness [N/m], M = object.mass [kg], both traced), so that
+    K_l = M α_l² ≤ K_max; a cap below α_lo lowers α_lo to it (the robot's limit wins over the range)."""
+    lo, hi = params["force"]["alpha"][0], params["force"]["alpha"][1]
+    if not structure.stiffness_limit:
+        return lo, hi
+    cap = jnp.sqrt(params["robot"]["max_stiffness"] / params["object"]["mass"])
+    return jnp.minimum(lo, cap), jnp.minimum(hi, cap)
+
+
 def damping(stiffness_, mass):
     """B = 2 sqrt(M K): critical damping."""
     return 2.0 * jnp.sqrt(mass * stiffness_)

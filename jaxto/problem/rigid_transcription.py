@@ -163,7 +163,7 @@ class RigidTranscription(Transcription):
         if s.goal_velocity:
             lo["yd"] = lo["yd"].at[-1].set(goal["velocity"] - goal["drift"])
             hi["yd"] = hi["yd"].at[-1].set(goal["velocity"] + goal["drift"])
-        t, fa, cp = params["timing"]["dt"], params["force"]["alpha"], params["object"]["contact_point"]
+        t, fa, cp = params["timing"]["dt"], physics.alpha_range(s, params), params["object"]["contact_point"]
         na = len(s.stages)
         pack = lambda d: jnp.concatenate([d[k] for k in self.fields], axis=1).ravel()  # noqa: E731
         mu = jnp.full(self.n_beta, physics.MU_CONTACT)

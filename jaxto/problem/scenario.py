@@ -86,6 +86,8 @@ def parse(raw: dict):
                 params[sect][k] = float(v)
             elif shape in ("vector", "interval"):
                 params[sect][k] = [0.0] * dim if v is None else [float(a) for a in entries(v)]
+            elif shape == "optional" and v is not None:
+                params[sect][k] = float(v)
     phases = tuple(Phase(FREE if p["mode"] == "free" else CONTACT, int(p.get("stage", 0)), int(p["knots"]))
                    for p in d["phase"])
     rigid, extra = body.parse(d, dim)
@@ -95,7 +97,8 @@ def parse(raw: dict):
     params.update(robust_params)
     structure = Structure(phases=phases, dim=dim, method=d["method"], goal_velocity="velocity" in goal,
                           goal_position="position" in goal, body=rigid, robust=robust_static,
-                          friction=float(d["object"]["rolling_friction"]) > 0)
+                          friction=float(d["object"]["rolling_friction"]) > 0,
+                          stiffness_limit="max_stiffness" in d["robot"])
     table = checked["desired"]
     params["force"]["desired"] = [float(table[s] if table else d["force"]["desired"]) for s in checked["stages"]]
     check_params(params, structure)
@@ -106,6 +109,13 @@ def with_friction(structure):
     """The structure whose planners also take tasks with rolling friction (μ_r > 0): for studies
     and pipelines that set μ_r on a frictionless scenario (the estimated μ_r of `jaxto experiment`)."""
     return dataclasses.replace(structure, friction=True)
+
+
+def with_stiffness_limit(structure, params, max_stiffness):
+    """(structure, params) of the task planned within a robot's stiffness limit K_max [N/m]
+    (robot.max_stiffness, replacing the scenario's own): for studies that set it from a robot's model."""
+    robot = {**params["robot"], "max_stiffness": jnp.asarray(float(max_stiffness), jnp.float64)}
+    return dataclasses.replace(structure, stiffness_limit=True), {**params, "robot": robot}
 
 
 def to_arrays(tree):

@@ -180,7 +180,7 @@ class Transcription:
         amax = rob["max_acceleration"] * robust_approach.limit_scale(s, params)
         lo = lo.at[:, ci].set(rob["workspace_lo"]).at[:, ai].set(-amax)
         hi = hi.at[:, ci].set(rob["workspace_hi"]).at[:, ai].set(amax)
-        t, fa = params["timing"]["dt"], params["force"]["alpha"]
+        t, fa = params["timing"]["dt"], physics.alpha_range(s, params)
         na = len(s.stages)
         lower = jnp.concatenate([lo.ravel(), jnp.full(s.n_phases, t[0]), jnp.full(na, fa[0])])
         upper = jnp.concatenate([hi.ravel(), jnp.full(s.n_phases, t[1]), jnp.full(na, fa[1])])

@@ -31,7 +31,8 @@ MODES = ("free", "contact")
 MAX_KNOTS = 1000          # per phase: beyond this a typo, not a task
 
 # section -> key -> (shape, rule); shape "scalar" | "vector" (length = dimension) |
-# "interval" ([low, high]) | "desired" (a number, or a table by contact stage)
+# "interval" ([low, high]) | "desired" (a number, or a table by contact stage) |
+# "optional" (a number in the parameters only where the scenario gives it)
 SCHEMA = {
     "object": {"mass": ("scalar", "positive"), "half_size": ("scalar", "positive"),
                "rolling_friction": ("scalar", "nonneg")},
@@ -40,7 +41,8 @@ SCHEMA = {
     "goal": {"velocity": ("vector", None), "position": ("vector", None)},
     "robot": {"workspace_lo": ("vector", None), "workspace_hi": ("vector", None),
               "max_acceleration": ("scalar", "positive"), "max_force": ("scalar", "positive"),
-              "velocity_jump": ("scalar", "nonneg")},
+              "velocity_jump": ("scalar", "nonneg"),
+              "max_stiffness": ("optional", "positive")},    # N/m; absent: no limit (Structure.stiffness_limit)
     "force": {"desired": ("desired", "positive"), "alpha": ("interval", "positive")},
     "timing": {"dt": ("interval", "positive")},
     "cost": {k: ("scalar", "nonneg") for k in ("alpha", "acceleration", "force", "duration")},
@@ -51,7 +53,7 @@ REQUIRED = {"initial.position": "the object's initial position", "initial.veloci
             "initial.ee_position": "the end-effector's start", "robot.workspace_lo": "the workspace box",
             "robot.workspace_hi": "the workspace box"}
 def _typed(key, v, shape, dim):
-    if shape == "scalar" or (shape == "desired" and not isinstance(v, dict)):
+    if shape in ("scalar", "optional") or (shape == "desired" and not isinstance(v, dict)):
         if real(v) is None:
             fail(key, "expected a finite number", v)
     elif shape == "desired":
@@ -176,15 +178,17 @@ def check_params(params, structure) -> None:
     for sect, keys in SCHEMA.items():
         for k, (shape, rule) in keys.items():
             key = f"{sect}.{k}"
+            if shape == "optional" and k not in params.get(sect, {}):
+                continue
             x = v[key] = _leaf(params, key)
-            want = {"scalar": (), "vector": (dim,), "interval": (2,), "desired": (len(stages),)}[shape]
+            want = {"scalar": (), "optional": (), "vector": (dim,), "interval": (2,), "desired": (len(stages),)}[shape]
             if x.shape != want:
                 fail(key, f"expected shape {want}", x.shape)
             flat = x.reshape(-1)
             ok = np.isfinite(flat)
             ok &= flat > 0 if rule == "positive" else (flat >= 0 if rule == "nonneg" else True)
             for i, a in enumerate(() if ok.all() else flat):    # the message names the first bad element
-                at = key if shape == "scalar" else (f"{key} (stage {stages[i]})" if shape == "desired"
+                at = key if shape in ("scalar", "optional") else (f"{key} (stage {stages[i]})" if shape == "desired"
                                                      else f"{key}.{i}")
                 if not math.isfinite(a):
                     fail(at, "expected a finite number", float(a))
@@ -197,6 +201,7 @@ def check_params(params, structure) -> None:
     if not getattr(structure, "friction", True) and v["object.rolling_friction"] > 0:
         fail("object.rolling_friction", "this planner was built for frictionless tasks (the scenario's "
              "μ_r = 0); build it from scenario.with_friction(structure)", float(v["object.rolling_friction"]))
+    _stiffness_limit(v, structure)
     if not np.any(v["initial.velocity"] != 0):
         fail("initial.velocity", "must be non-zero (it defines the contact normal)", v["initial.velocity"].tolist())
     lo, hi, c0 = v["robot.workspace_lo"], v["robot.workspace_hi"], v["initial.ee_position"]
@@ -212,3 +217,11 @@ def check_params(params, structure) -> None:
         robust_approach.check_params(params, structure)
 
 
+def _stiffness_limit(v, structure):
+    """robot.max_stiffness is in the parameters exactly where the structure plans with it."""
+    given, planned = "robot.max_stiffness" in v, getattr(structure, "stiffness_limit", False)
+    if planned and not given:
+        fail("robot.max_stiffness", "missing from the parameters: this planner was built with a stiffness limit")
+    if given and not planned:
+        fail("robot.max_stiffness", "this planner was built without a stiffness limit; build it from "
+             "scenario.with_stiffness_limit(structure, params, K)", float(v["robot.max_stiffness"]))
