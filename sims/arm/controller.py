@@ -2,10 +2,13 @@
 
 τ = Jₚᵀ F + Jᵣᵀ (K_rot (z × n) − B_rot ω⊥) + N (K_null (q_ref − q) + B_null (q̇_ref − q̇)) + b(q, q̇) + M(q) q̈_ref
 
-F = K(t)(c_ref − c) + B(t)(ċ_ref − ċ) is sims.controller.control (the same stiffness schedule,
-latch and force push-in as the floating end-effector, no m_e c̈ term: the feed-forward is M q̈_ref
-in joint space); the tool axis z is held along n by a rotational spring (the roll about it is
-free); N = I − J⁺J projects the posture spring onto the null space of the 5-row task (tip
+F = K(t)(c_ref − c) + B(t)(ċ_ref − ċ) is sims.controller.control along n (the same stiffness
+schedule, latch and force push-in as the floating end-effector, no m_e c̈ term: the feed-forward is
+M q̈_ref in joint space) and the free-motion gains (K_free, B_free) across n (`cartesian_force`):
+a stage's B_l = 2√(M K_l) is matched to the object's mass along n, and across n, where the tip
+meets no object, it would act on the tip's own apparent mass (about 1 kg) and, held over a control
+period T, diverge once B_l T exceeds twice that mass (docs/arm.md); the tool axis z is held along n
+by a rotational spring (the roll about it is free); N = I − J⁺J projects the posture spring onto the null space of the 5-row task (tip
 position, tool axis), so it cannot push on the object; b = MuJoCo's qfrc_bias (gravity, Coriolis
 and centrifugal forces) and M its mass matrix. q_ref, q̇_ref, q̈_ref come from IK of the plan's tip
 points (ArmReference). The law runs at CONTROL_PERIOD (200 Hz, torques held in between); contact
@@ -91,9 +94,20 @@ def task_rows(xp, jacp, jacr, normal):
     return xp.concatenate([jacp, ik.perp(xp, normal) @ jacr], axis=0)
 
 
+def cartesian_force(xp, row, c, cd, latched):
+    """F on the tip [N]: the stage's law (sims.controller.control) along n, the free-motion gains across n.
+
+    row: the tick's reference row (its normal n, a unit vector); c, cd: the tip's point and velocity (3,);
+    latched: contact measured (the stage's gains along n from then on)."""
+    n = row.normal
+    along = controller.control(xp, row, c, cd, latched, 0.0)
+    across = controller.control(xp, row, c, cd, False, 0.0)
+    return across + n * (n @ (along - across))
+
+
 def torque(xp, row: ArmReference, c, jacp, jacr, z, q, qd, bias, mass_matrix, latched):
     """Joint torques at one control tick. jacp, jacr: (3, 7) of the tip; z: the tool axis; bias: qfrc_bias (7,)."""
-    f = controller.control(xp, row, c, jacp @ qd, latched, 0.0)
+    f = cartesian_force(xp, row, c, jacp @ qd, latched)
     n = row.normal
     omega = jacr @ qd
     moment = K_ROT * xp.cross(z, n) - B_ROT * (omega - (omega @ z) * z)

@@ -32,8 +32,9 @@ from typing import ClassVar
 import mujoco
 import numpy as np
 
+from sims import engines
 from sims.arm import c_engine, ik, lwr, mjx_engine
-from sims.arm.controller import arm_reference
+from sims.arm.controller import CONTROL_PERIOD, arm_reference
 from sims.arm.stepping import ArmCStepper, ArmMjxStepper
 from sims.engines import Engine
 
@@ -122,6 +123,39 @@ class ArmScene:
     def adapt(self, ref):
         """The ArmReference of a Cartesian Reference: joint rows q, q̇, q̈ by IK of its tip points (one per row)."""
         return arm_reference(self, ref)
+
+    def apparent_mass(self, c, normal) -> float:
+        """The tip's apparent mass along n [kg], the arm at rest at the IK of the tip point c (tool along n):
+        1 / (nᵀ Jₚ M⁻¹ Jₚᵀ n), Jₚ the tip's position Jacobian and M the joint-space mass matrix (armature included)."""
+        m = engines.model(self)
+        d = mujoco.MjData(m)
+        n = np.asarray(normal, float)
+        d.qpos[lwr.NQ_OBJECT:] = self.joints_at(c, n)
+        mujoco.mj_forward(m, d)
+        jac, mass = np.zeros((3, m.nv)), np.zeros((m.nv, m.nv))
+        mujoco.mj_jacSite(m, d, jac, None, m.site("ft").id)
+        mujoco.mj_fullM(m, d, mass)
+        arm = slice(lwr.NQ_OBJECT, None)
+        u = jac[:, arm].T @ n
+        return float(1.0 / (u @ np.linalg.solve(mass[arm, arm], u)))
+
+    def max_stiffness(self, normal, points) -> float:
+        """K_max [N/m]: the largest contact-stage stiffness the controller plays without chatter, for this
+        scene's object mass M: K_max = m² / (4 M T²), m the smallest apparent mass along n (`apparent_mass`)
+        over the tip points `points` (k, 3) the arm reaches, T = CONTROL_PERIOD.
+
+        The stage's damping B = 2√(M K) acts on the tip alone whenever it parts from the object; held over
+        T it multiplies the tip's velocity error by 1 − B T / m each tick, which keeps its sign (no
+        hammering against the object) while B T ≤ m (docs/arm.md). ValueError when no point is reached."""
+        masses = []
+        for c in np.atleast_2d(points):
+            try:
+                masses.append(self.apparent_mass(c, normal))
+            except ValueError:              # out of reach: no plan through it plays (adapt refuses it)
+                continue
+        if not masses:
+            raise ValueError("the arm reaches none of the tip points its stiffness limit is taken over")
+        return min(masses) ** 2 / (4.0 * self.object_mass * CONTROL_PERIOD**2)
 
 
 @functools.lru_cache(maxsize=64)

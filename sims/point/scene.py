@@ -77,6 +77,11 @@ class Scene:
         """The reference this scene's rollouts take: a Reference as it is (the arm scene adds joint rows)."""
         return ref
 
+    def max_stiffness(self, normal, points):
+        """None: no stiffness limit of its own (the arm scene's rule, m_e² / (4 M T²) with its law applied
+        at every physics step T, allows 200 kN/m for 20 kg, far above any α of `force.alpha`)."""
+        return None
+
     def initial_state(self, y0, yd0, c0, normal):
         """(qpos, qvel) with the object at y0 moving at yd0 and the tip's surface point at c0, at rest."""
         n = np.asarray(normal, np.float64)
