@@ -26,14 +26,13 @@ def add_arguments(p):
 def run(args) -> int:
     import os
 
-    from jaxto.planning.planner import Planner
     from jaxto.studies import reproduce, reproduce_report
 
     if os.path.exists(args.out) and not os.path.isdir(args.out):
         raise ScenarioError(f"--out {args.out}: exists and is not a folder")
     t0 = time.perf_counter()
     log = lambda msg: print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", flush=True)  # noqa: E731
-    planner, params = Planner.from_scenario("halt")
+    planner, params = reproduce.task_planner("halt", args.robot)
     aware = planner.solve(params)
     engine = args.engine or reproduce.default_engine(args.robot)
     sim = reproduce.Sim(params, args.robot, engine)

@@ -69,7 +69,7 @@ class Experiment:
         if engine is None:
             engine = default_engine(robot)
         check(robot=robot, engine=engine)
-        self.structure, self.params = scenario.load(source)
+        self.structure, self.params = scenes.task(source, robot)
         self.robot, self.engine, self.log = robot, engine, log
         self.scene = scenes.scene(self.params, robot, rolling_friction=float(friction))
         self.planning = Planning(self.structure, self.params, planner=planner)

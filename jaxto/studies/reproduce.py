@@ -2,7 +2,8 @@
 
 (a) compliance-only at impact, (b) impact-agnostic against impact-aware on `halt` (with a
 MuJoCo C-engine cross-check of the MJX rollout), (c) `halt_push` over workspace limits and
-desired positions. Each study returns plain data: a summary dict and the curves to draw.
+desired positions. Each study returns plain data: a summary dict and the curves to draw. The
+tasks are planned for the robot they are played on (`task_planner`: within its stiffness limit).
 """
 from __future__ import annotations
 
@@ -16,6 +17,12 @@ from jaxto.studies import baselines, scenes
 from jaxto.studies.rollouts import Rollouts
 from sims import metrics
 from sims.trace import Trace
+
+
+def task_planner(source, robot="point"):
+    """(Planner, params) of a scenario's task as planned for `robot` (jaxto.studies.scenes.task)."""
+    structure, params = scenes.task(source, robot)
+    return Planner(structure, params), params
 
 
 def default_engine(robot):
@@ -32,6 +39,7 @@ class Sim:
     """
 
     def __init__(self, params, robot="point", engine="mjx"):
+        self.robot = robot
         self.scene = scenes.scene(params, robot)
         self.engine = engine
         self.rollouts = Rollouts(self.scene, engine)
@@ -100,7 +108,7 @@ def cross_check(sc, ref, params, mjx_trace: Trace):
 def halt_push(sim: Sim, workspaces=(1.0, 0.9, 0.8, 0.7), goals=(0.25, 0.35, 0.45), goal_at=0.25,
               workspace_at=1.0, hold=0.5):
     """α per stage and force profiles over workspace upper bounds (continuation from the widest) and goals."""
-    planner, params = Planner.from_scenario("halt_push")
+    planner, params = task_planner("halt_push", sim.robot)
     ws_plans, ws_params, x = [], [], None
     for hi in sorted(workspaces, reverse=True):
         p = scenario.set_path(scenario.set_path(params, "goal.position.1", goal_at), "robot.workspace_hi.1", hi)

@@ -28,15 +28,17 @@ SELECTION_SEED = 7919          # the selection sample never reuses the evaluatio
 ROBUST = ("none", "upper", "select", "formulation")
 
 
-def robust_planner(source):
+def robust_planner(source, robot="point"):
     """The scenario with a [robust] section over a velocity interval with scaled limits (its other
-    [robust] keys kept): (planner, params); the interval is a parameter, set per spread."""
+    [robust] keys kept): (planner, params), planned for `robot` (jaxto.studies.scenes.limited); the
+    interval is a parameter, set per spread."""
     raw = scenario.read(source)
     raw["robust"] = {**raw.get("robust", {}), "velocity_interval": [1.0, 1.0], "scaled_limits": True}
     try:
         structure, params = scenario.parse(raw)
     except scenario.ScenarioError as e:
         raise scenario.ScenarioError(f"{source}: {e}") from None
+    structure, params = scenes.limited(structure, params, robot)
     return Planner(structure, params), params
 
 
@@ -62,11 +64,12 @@ class Study:
         rollouts.mesh(engine, devices)                      # bad --engine / --devices before planning
         if planned is None:
             agnostic, _ = baselines.agnostic_plan(source)
-            planned = (*Planner.from_scenario(source), agnostic)
+            structure, params = scenes.task(source, robot)
+            planned = (Planner(structure, params), params, agnostic)
         self.planner, self.params, self.agnostic = planned
         self.playback, self.robust, self.candidates, self.hold, self.log = playback, robust, candidates, hold, log
         self._plans = {}
-        self._robust = robust_planner(source) if robust == "formulation" else None
+        self._robust = robust_planner(source, robot) if robust == "formulation" else None
         nominal = self.plan(0.0)
         log(f"planned: aware {nominal.status}, agnostic {self.agnostic.status}")
         self.rollouts = rollouts.Rollouts(scenes.scene(self.params, robot), engine, chunk, devices, bar)

@@ -1,7 +1,8 @@
 """The bridge from a task and its plan to `sims`: the scene, initial states, workspace and references as plain arrays.
 
 One builder for every study: `scene` makes the scene of a robot named in sims.robots ("point",
-alias "floating"; "arm") from the task's parameters; `rigid_scene` and `rigid_replay` make the
+alias "floating"; "arm") from the task's parameters, and `task` the task a study plans for that
+robot (the scenario within the robot's stiffness limit); `rigid_scene` and `rigid_replay` make the
 rotating object's scene (sims.rigid) of a rigid-model plan and replay the plan in it.
 """
 from __future__ import annotations
@@ -12,7 +13,7 @@ import numpy as np
 
 import sims.rigid.scene
 import sims.robots
-from jaxto.problem import physics, surfaces
+from jaxto.problem import physics, scenario, surfaces
 from jaxto.problem.scenario import ScenarioError
 from sims import controller
 
@@ -38,6 +39,39 @@ def scene(params, robot="point", **kw):
         raise ScenarioError(f"--robot {robot}: needs dimension = {' or '.join(map(str, kind.dimensions))} (got {dim})")
     return kind(dim=dim, object_mass=float(np.asarray(params["object"]["mass"])),
                 half_size=float(params["object"]["half_size"]), **kw)
+
+
+def task(source, robot="point"):
+    """(Structure, params) of a scenario file or built-in name as a study plans it for `robot` (`limited`)."""
+    return limited(*scenario.load(source), robot)
+
+
+def limited(structure, params, robot="point"):
+    """(structure, params) within the robot's stiffness limit: robot.max_stiffness from the scene's
+    `max_stiffness` over the tip points `workspace_line` (sims.arm.scene.ArmScene), unless the scenario
+    gives its own or the robot has none (the point end-effector: unchanged). ScenarioError naming --robot
+    when the arm reaches none of those points."""
+    if structure.stiffness_limit:
+        return structure, params
+    sc = scene(params, robot)
+    n = physics.direction_against(np.asarray(params["initial"]["velocity"], float))
+    try:
+        limit = sc.max_stiffness(n, workspace_line(params))
+    except ValueError as e:
+        raise ScenarioError(f"--robot {robot}: {e}") from None
+    return (structure, params) if limit is None else scenario.with_stiffness_limit(structure, params, limit)
+
+
+def workspace_line(params, count=17):
+    """(count, ν) points of the line through the end-effector's start c0 along the contact normal n, across
+    the workspace box: where the end-effector halts and pushes the object."""
+    lo, hi = workspace(params)
+    c0 = np.asarray(params["initial"]["ee_position"], float)
+    n = physics.direction_against(np.asarray(params["initial"]["velocity"], float))
+    along = np.abs(n) > 1e-12
+    ends = np.stack([(lo - c0)[along] / n[along], (hi - c0)[along] / n[along]])
+    s = np.linspace(ends.min(0).max(), ends.max(0).min(), count)
+    return c0 + s[:, None] * n
 
 
 def initial_state(sc, params, velocity_scale=1.0):
