@@ -18,8 +18,8 @@ FIELDS = ("speed", "r2", "estimated_velocity", "latency_ms", "peak_force", "base
 
 
 @pytest.fixture(scope="module")
-def arm_run(halt_friction):
-    ex = experiment.Experiment("halt", robot="arm", engine="c", planner=halt_friction[0])   # the suite's compiled planner
+def arm_run():
+    ex = experiment.Experiment("halt", robot="arm", engine="c")   # its own planner: within the arm's stiffness limit
     summary, curves = ex.run(0.66, noise=0.0)      # σ = 0: the open-loop plan meets the object as planned
     return ex, summary, curves
 
