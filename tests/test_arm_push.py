@@ -23,7 +23,7 @@ def test_halt_push_on_the_arm_keeps_contact_reaches_the_goal_and_its_planned_pea
     assert s["max_stiffness"] is not None and s["stiffness"]["1"] <= s["max_stiffness"] * (1 + 1e-9)
     assert s["stiffness"]["1"] >= 0.99 * s["max_stiffness"]          # the pushing stage as stiff as allowed
     assert not s["contact_lost"] and s["max_gap_in_contact"] < 1e-3   # contact kept through the hand-over
-    assert s["handover_force"] > 1.0
+    assert s["handover_force"] > 1.0 and s["least_force_near_handover"] > 0.5 * s["planned_handover_force"]
     assert abs(s["handover_force"] - s["planned_handover_force"]) <= 0.1 * s["planned_handover_force"]
     assert s["position_error"] <= 0.01                                # the object pushed to y* within 1 cm
     assert s["peak_error"] <= 0.1                                     # the measured peak within 10 % of the plan

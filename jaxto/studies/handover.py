@@ -15,6 +15,8 @@ from sims import metrics
 from sims.controller import CONTACT_FORCE
 from sims.trace import Trace
 
+HANDOVER_WINDOW = 0.1      # s either side of the hand-over
+
 
 def play(robot="arm", engine="c", source="halt_push", hold=0.2) -> dict:
     """`figures` of the scenario's plan for `robot` (a sims.robots name) played in `engine` ("c" or "mjx"),
@@ -39,7 +41,8 @@ def figures(plan, params, sc, trace: Trace, planned_force) -> dict:
     planned_force: (T,) the plan's n·f per row [N]. Over the plan's time: measured and planned peak
     force [N] and peak_error (relative); contact_lost (sims.metrics: a gap over 1 mm for over 20 ms
     after first contact) and the largest tip–face gap from first contact [m]; at the hand-over (the first
-    stage +1 knot) its time [s] and the measured and planned force [N]; the object's position along −n
+    stage +1 knot) its time [s], the measured and planned force [N] and the least measured force within
+    HANDOVER_WINDOW of it [N] (where the stiffness steps from K_−1 to K_+1); the object's position along −n
     at the plan's end against the goal's (desired_position) and their distance position_error [m]."""
     n, dt = plan.normal, sc.timestep
     end = int(round(plan.time[-1] / dt))
@@ -49,6 +52,7 @@ def figures(plan, params, sc, trace: Trace, planned_force) -> dict:
     first = int(np.argmax(window.force > CONTACT_FORCE))
     hand = plan.structure.knots("handover")
     k = int(round(plan.time[hand[0]] / dt)) if len(hand) else None
+    w = int(round(HANDOVER_WINDOW / dt))
     y_end = float(window.y[-1] @ -n)
     goal = float(np.asarray(params["goal"]["position"]) @ -n)
     peak = float(m["peak_force"])
@@ -58,4 +62,5 @@ def figures(plan, params, sc, trace: Trace, planned_force) -> dict:
             "handover_time": None if k is None else k * dt,
             "handover_force": None if k is None else float(window.force[k]),
             "planned_handover_force": None if k is None else float(planned_force[k]),
+            "least_force_near_handover": None if k is None else float(window.force[max(k - w, 0):k + w].min()),
             "desired_position": goal, "object_position_at_plan_end": y_end, "position_error": abs(y_end - goal)}
