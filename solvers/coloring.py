@@ -9,7 +9,6 @@ products into ~45 (Jacobian) and ~25 (Hessian).
 from __future__ import annotations
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 import scipy.sparse as sp
 
@@ -36,13 +35,16 @@ def _seeds(color, n):
 class JacobianColoring:
     """Recover J (m, n) at pattern (rows, cols) from J @ S for a colouring seed matrix S."""
 
-    def __init__(self, rows, cols, shape):
+    def __init__(self, rows, cols, shape, color=None):
+        """color: the colour of each column from an earlier colouring of this pattern (none: found here)."""
         m, n = shape
-        pat = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=shape)
-        conflict = (pat.T @ pat).tocsr()
-        deg = np.diff(conflict.indptr)
-        self.color = _greedy(conflict, np.argsort(-deg, kind="stable"))
-        self.seeds = jnp.asarray(_seeds(self.color, n))
+        if color is None:
+            pat = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=shape)
+            conflict = (pat.T @ pat).tocsr()
+            deg = np.diff(conflict.indptr)
+            color = _greedy(conflict, np.argsort(-deg, kind="stable"))
+        self.color = np.asarray(color)
+        self.seeds = _seeds(self.color, n)      # NumPy: a constant of the traced products
         self.rows, self.cols = np.asarray(rows), np.asarray(cols)
         self.n_colors = self.seeds.shape[1]
 
@@ -53,27 +55,37 @@ class JacobianColoring:
         return JS[self.rows, self.color[self.cols]]
 
 
+def _hessian_colors(rows, cols, n, dense_threshold):
+    """(colour per column, dense-column mask) of a symmetric pattern given by its upper triangle."""
+    full = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
+    full = ((full + full.T) > 0).astype(float).tocsr()
+    deg = np.diff(full.indptr)
+    thr = dense_threshold if dense_threshold is not None else max(32, 4 * int(np.median(deg)))
+    dense = deg > thr
+    sparse_rows = sp.diags((~dense).astype(float)) @ full
+    conflict = (sparse_rows.T @ sparse_rows).tocsr()
+    color = np.full(n, -1)
+    idx = np.flatnonzero(~dense)
+    sub = conflict[idx][:, idx].tocsr()
+    if len(idx):
+        color[idx] = _greedy(sub, np.argsort(-np.diff(sub.indptr), kind="stable"))
+    k0 = int(color.max(initial=-1)) + 1
+    color[dense] = k0 + np.arange(int(dense.sum()))
+    return color, dense
+
+
 class HessianColoring:
     """Recover a symmetric H at an upper-triangle pattern from H @ S (Hessian-vector products)."""
 
-    def __init__(self, rows, cols, n, dense_threshold=None):
+    def __init__(self, rows, cols, n, dense_threshold=None, color=None, dense=None):
+        """color, dense: the colours and dense-column mask of an earlier colouring of this pattern
+        (none: found here)."""
         rows, cols = np.asarray(rows), np.asarray(cols)
-        full = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
-        full = ((full + full.T) > 0).astype(float).tocsr()
-        deg = np.diff(full.indptr)
-        thr = dense_threshold if dense_threshold is not None else max(32, 4 * int(np.median(deg)))
-        dense = deg > thr
-        sparse_rows = sp.diags((~dense).astype(float)) @ full
-        conflict = (sparse_rows.T @ sparse_rows).tocsr()
-        color = np.full(n, -1)
-        idx = np.flatnonzero(~dense)
-        sub = conflict[idx][:, idx].tocsr()
-        if len(idx):
-            color[idx] = _greedy(sub, np.argsort(-np.diff(sub.indptr), kind="stable"))
-        k0 = int(color.max(initial=-1)) + 1
-        color[dense] = k0 + np.arange(int(dense.sum()))
-        self.color = color
-        self.seeds = jnp.asarray(_seeds(color, n))
+        if color is None or dense is None:
+            color, dense = _hessian_colors(rows, cols, n, dense_threshold)
+        self.color, self.dense = np.asarray(color), np.asarray(dense, dtype=bool)
+        dense = self.dense
+        self.seeds = _seeds(color, n)
         self.n_colors = self.seeds.shape[1]
         # each entry (r, c): read row `a` of the product of column `b`'s colour
         use_c = dense[cols] | ~dense[rows]       # column c is dense, or row r is a sparse row

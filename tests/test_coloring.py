@@ -16,4 +16,4 @@ def test_coloured_derivatives_equal_dense(halt):
     b = jax.jit(nlp.derivatives_dense)(z, le, li, params)
     for k in ("je", "ji", "h", "g"):
         np.testing.assert_allclose(a[k], b[k], rtol=1e-12, atol=1e-12 * float(jnp.max(jnp.abs(b[k]))))
-    assert nlp._je_col.n_colors < nlp.n / 10 and nlp._h_col.n_colors < nlp.n / 10
+    assert nlp.kernels.je_col.n_colors < nlp.n / 10 and nlp.kernels.h_col.n_colors < nlp.n / 10

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from jaxto.cli.exit_codes import EXIT_BAD_INPUT, EXIT_NOT_CONVERGED, EXIT_OK  # noqa: F401 (re-exported)
 from jaxto.cli.verbs import VERBS
+from jaxto.planning import store
 from jaxto.problem.scenario import ScenarioError
 
 
@@ -24,10 +25,12 @@ def _parser():
 
 
 def enable_compilation_cache():
-    """JAX's persistent compilation cache in a user cache folder, so a second `jaxto` call does not
-    compile again.  ``JAXTO_CACHE_DIR`` moves it; ``JAXTO_CACHE_DIR=off`` disables it."""
+    """JAX's persistent compilation cache in a user cache folder, and jaxto's structure builds in its
+    ``builds`` sub-folder (`jaxto.planning.store`), so a second `jaxto` call neither traces nor
+    compiles again.  ``JAXTO_CACHE_DIR`` moves both; ``JAXTO_CACHE_DIR=off`` disables both."""
     where = os.environ.get("JAXTO_CACHE_DIR")
     if where == "off":
+        store.configure(None)
         return None
     if not where:
         base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
@@ -37,6 +40,7 @@ def enable_compilation_cache():
     jax.config.update("jax_compilation_cache_dir", where)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    store.configure(Path(where) / "builds")
     return where
 
 

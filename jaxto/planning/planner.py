@@ -1,20 +1,18 @@
 """The planner: a Transcription of a static Structure solved by the SQP of `solvers`.
 
-Built once per structure (derivative patterns, compiled JAX functions); `solve(params)` then
-plans any task of that structure.
+What depends only on the structure (derivative patterns, compiled JAX functions) is built once
+per structure and process, and kept on disk where the `jaxto` command turns that on
+(`jaxto.planning.builds`); `solve(params)` then plans any task of that structure.
 """
 from __future__ import annotations
 
 import time
 
-import jax
-import jax.numpy as jnp
-import numpy as np
-
 import solvers
+from jaxto.planning.builds import Build
 from jaxto.planning.jit_planner import JitPlanner
 from jaxto.planning.plan import Plan, to_plan
-from jaxto.problem import object_models, scenario
+from jaxto.problem import scenario
 from jaxto.problem.phases import Structure
 from solvers.sqp import SQP
 
@@ -32,7 +30,8 @@ class Planner:
         A hot-started solve that does not converge is solved again without.  False: OSQP's guess
         every time."""
         self.structure = structure
-        self.tr = object_models.transcription(structure)
+        self.build = Build.of(structure, reference_params)
+        self.tr = self.build.tr
         self.options = dict(options or {})
         self.qp = self.options.pop("qp", "osqp")
         self.hot_start = bool(self.options.pop("hot_start", True))
@@ -42,22 +41,17 @@ class Planner:
         p = reference_params
         self.jit = None
         self._sqp = None                      # the last solve's SQP, whose QP set-ups the next one reuses
-        # bounds and guess from one jitted call with one output: each output of a call costs a transfer
-        self._start_flat = jax.jit(lambda q: jnp.concatenate([*self.tr.bounds(q), self.tr.initial_guess(q)]))
         if self.qp == "jax":
             self.jit = JitPlanner(structure, p, self.options)
             self.nlp = self.jit.nlp
         else:
-            self.options = {"row_labels": self.tr.row_labels(p), **self.options}
-            guess = self._start(p)[2]
-            self.nlp = self.tr.scaled_nlp(p, guess)
-            # compiled now: a solve whose full steps are all taken never calls it, and a first
-            # backtracking mid-run (a re-plan) would pay its compilation
-            self.nlp.values_np(guess / self.nlp.s_np, p)
+            self.options = {"row_labels": self.build.labels, **self.options}
+            self.nlp = self.build.nlp(p)
 
     def _start(self, params):
-        """(lower, upper, default guess) of a task as NumPy arrays."""
-        return np.split(np.asarray(self._start_flat(params)), 3)
+        """(lower, upper, default guess) of a task as NumPy arrays (one compiled call with one output:
+        each output of a call costs a transfer)."""
+        return self.build.split(self.build.start(params))[:3]
 
     @property
     def hot(self):

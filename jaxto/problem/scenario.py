@@ -13,6 +13,7 @@ import tomllib
 from pathlib import Path
 
 import jax.numpy as jnp
+import numpy as np
 
 from jaxto.problem import body, robust_approach
 from jaxto.problem.phases import CONTACT, FREE, Phase, Structure
@@ -109,7 +110,10 @@ def with_friction(structure):
 
 
 def to_arrays(tree):
-    return {k: to_arrays(v) if isinstance(v, dict) else jnp.asarray(v, dtype=jnp.float64) for k, v in tree.items()}
+    """The nested dict of JAX float64 arrays of a nested dict of numbers and lists (put on the device
+    from NumPy: a conversion inside JAX would compile once per shape)."""
+    return {k: to_arrays(v) if isinstance(v, dict) else jnp.asarray(np.asarray(v, dtype=np.float64))
+            for k, v in tree.items()}
 
 
 def set_path(params, key: str, value):
