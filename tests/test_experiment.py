@@ -98,7 +98,7 @@ def test_bad_options_name_the_flag(kw, flag):
 
 
 def test_the_verb_exits_2_on_bad_input():
-    r = _cli("halt", "--spread", "0.2")
+    r = _cli("halt", "--spread", "0.2", "--replan", "0")
     assert r.returncode == 2 and "--replan" in r.stderr and "Traceback" not in r.stderr
 
 

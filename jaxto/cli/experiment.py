@@ -2,7 +2,8 @@
 
 The paper's robot experiment in simulation: the object is tracked at 100 Hz (noise σ), its motion
 fitted with rolling friction, the plan computed (osqp Planner, warm) for its predicted state and
-streamed at 200 Hz, against the compliance-only baseline (K = 10 N/m) on the same run. One JSON
+streamed at 200 Hz, re-planned at 20 Hz during the approach by default (``--replan 0``: the
+paper's open loop), against the compliance-only baseline (K = 10 N/m) on the same run. One JSON
 line per speed. `--spread S...` instead compares open loop and re-planning in batched rollouts
 over velocity-estimation errors ε in ±S.
 """
@@ -15,8 +16,10 @@ import time
 
 from jaxto.cli.exit_codes import EXIT_NOT_CONVERGED, EXIT_OK
 from jaxto.problem.scenario import ScenarioError
+from sims.robots import NAMES
 
-HELP = "the paper's experiment pipeline (track, estimate, plan, stream) in simulation, with optional re-planning"
+HELP = "the paper's experiment pipeline (track, estimate, plan, stream) in simulation, re-planning by default"
+REPLAN_HZ = 20.0           # the default re-planning rate: the configuration that halts the object
 
 
 def add_arguments(p):
@@ -24,9 +27,10 @@ def add_arguments(p):
     p.add_argument("--speed", type=float, nargs="+", metavar="V",
                    help="the object's speed entering the tracking window, m/s (default: the paper's 0.66 0.88)")
     p.add_argument("--noise", type=float, metavar="SIGMA", help="σ of the tracked positions, m (default 0.001)")
-    p.add_argument("--replan", type=float, default=0.0, metavar="HZ", help="re-plan during the approach at HZ (0: open loop)")
+    p.add_argument("--replan", type=float, default=REPLAN_HZ, metavar="HZ",
+                   help=f"re-plan during the approach at HZ (default {REPLAN_HZ:g}; 0: open loop, the paper's configuration)")
     p.add_argument("--friction", type=float, metavar="MU", help="the object's true rolling friction μ_r (default 0.005)")
-    p.add_argument("--robot", default="point",
+    p.add_argument("--robot", choices=NAMES, default="point",
                    help="the simulated robot: point (alias floating; the end-effector body of sims.point) or arm "
                         "(the 7-joint LWR of sims.arm, through IK and its Cartesian impedance controller; C engine)")
     p.add_argument("--engine", choices=("mjx", "c"),

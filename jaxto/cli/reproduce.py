@@ -1,4 +1,4 @@
-"""`jaxto reproduce --out DIR [--quick] [--robot floating|arm]`: the paper's simulation studies, planned and played in MuJoCo MJX.
+"""`jaxto reproduce --out DIR [--quick] [--robot point|arm]`: the paper's simulation studies, planned and played in MuJoCo MJX.
 
 Writes DIR/summary.json, DIR/*.csv, DIR/*.png and DIR/REPORT.md. --quick keeps the sweeps to the
 paper's points and the hold after each plan short (a few minutes on a 2-core CPU).
@@ -10,6 +10,7 @@ import time
 
 from jaxto.cli.exit_codes import EXIT_NOT_CONVERGED, EXIT_OK
 from jaxto.problem.scenario import ScenarioError
+from sims.robots import NAMES
 
 HELP = "reproduce the paper's simulation studies in MuJoCo MJX (figures, CSV, summary.json, REPORT.md)"
 
@@ -17,8 +18,9 @@ HELP = "reproduce the paper's simulation studies in MuJoCo MJX (figures, CSV, su
 def add_arguments(p):
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
     p.add_argument("--quick", action="store_true", help="the paper's sweep points only, short holds")
-    p.add_argument("--robot", choices=("floating", "arm"), default="floating",
-                   help="floating: the end-effector on slide joints; arm: the 7-joint LWR arm (IK, Cartesian impedance)")
+    p.add_argument("--robot", choices=NAMES, default="point",
+                   help="point (alias floating): the end-effector on slide joints; arm: the 7-joint LWR arm "
+                        "(IK, Cartesian impedance)")
     p.add_argument("--engine", choices=("mjx", "c"),
                    help="MJX (default) or MuJoCo's C engine one rollout at a time (default for the arm on CPU)")
 

@@ -1,9 +1,12 @@
 """`jaxto robustness FILE_OR_NAME --samples N --spread S... [--seed N] [--engine c|mjx] [--playback P]
-[--robust none|upper|select|formulation] [--robot floating|arm] [--json] [--out DIR] [--devices N|all]`.
+[--robust none|upper|select|formulation] [--robot point|arm] [--json] [--out DIR] [--devices N|all]`.
 
 Plans for the scenario's (estimated) velocity and simulates true velocities ẏ_est (1 + ε), ε over
-±S, for the impact-aware plan, the impact-agnostic plan and compliance-only. Several spreads
-give one JSON line each (and the curves against the spread with --out).
+±S, for the impact-aware plan, the impact-agnostic plan and compliance-only. By default the plan is
+played by the object's measured progress and planned with the [robust] constraints over the spread
+(the configuration that holds), the nominal plan reported beside it (``nominal_aware``);
+``--playback time --robust none`` is the paper's. Several spreads give one JSON line each (and the
+curves against the spread with --out).
 """
 from __future__ import annotations
 
@@ -13,6 +16,7 @@ import time
 
 from jaxto.cli.exit_codes import EXIT_NOT_CONVERGED, EXIT_OK
 from jaxto.problem.scenario import ScenarioError
+from sims.robots import NAMES
 
 HELP = "success rate and peak forces under velocity-estimation error (aware, agnostic, compliance-only)"
 
@@ -26,19 +30,21 @@ def add_arguments(p):
     p.add_argument("--seed", type=int, help="seeded uniform ε instead of an even grid")
     p.add_argument("--engine", choices=("c", "mjx"),
                    help="MuJoCo's C engine or MJX (default: mjx on GPU or with several --devices, c otherwise)")
-    p.add_argument("--playback", choices=PLAYBACKS, default="time",
-                   help="time: the plan's clock; trigger: contact stage from the measured contact; "
-                        "progress: the plan indexed by the object's measured progress (see README)")
-    p.add_argument("--robust", choices=("none", "upper", "select", "formulation"), default="none",
-                   help="upper: plan for the top of the spread; select: best of candidate plans by batched evaluation; "
-                        "formulation: plan with the [robust] constraints over the spread (scaled limits)")
+    p.add_argument("--playback", choices=PLAYBACKS, default="progress",
+                   help="progress (default): the plan indexed by the object's measured progress; time: the plan's "
+                        "clock (the paper's); trigger: contact stage from the measured contact (docs/robustness.md)")
+    p.add_argument("--robust", choices=("none", "upper", "select", "formulation"), default="formulation",
+                   help="formulation (default): plan with the [robust] constraints over the spread (scaled limits); "
+                        "none: the nominal plan alone (the paper's); upper: plan for the top of the spread; "
+                        "select: best of candidate plans by batched evaluation")
     p.add_argument("--candidates", type=int, default=5, metavar="K", help="--robust select: plans over the spread")
     p.add_argument("--hold", type=float, default=0.5, metavar="SECONDS", help="simulated time after the plan")
     p.add_argument("--chunk", type=int, default=0, metavar="B", help="MJX rollouts per batch (default 4096 GPU, 64 CPU)")
     p.add_argument("--devices", metavar="N|all", help="MJX: shard each batch over N devices or all (default 1); "
                    "several hosts: see README, Scale-out")
-    p.add_argument("--robot", choices=("floating", "arm"), default="floating",
-                   help="floating: the end-effector on slide joints; arm: the 7-joint LWR arm (IK, Cartesian impedance)")
+    p.add_argument("--robot", choices=NAMES, default="point",
+                   help="point (alias floating): the end-effector on slide joints; arm: the 7-joint LWR arm "
+                        "(IK, Cartesian impedance)")
     p.add_argument("--json", action="store_true", help="one JSON object per spread")
     p.add_argument("--out", metavar="DIR", help="write CSV and PNG figures")
 

@@ -38,6 +38,6 @@ def run(args) -> int:
 
     structure, params = scenario.load(args.scenario)
     scenario.get_path(params, args.param)                 # a bad key fails before the build
-    rec = report(JitPlanner(structure, params), params, args.param)
+    rec = report(JitPlanner.for_structure(structure, params), params, args.param)
     print(json.dumps({"file": args.scenario, **rec}) if args.json else human(rec), flush=True)
     return EXIT_OK if rec["status"] == "converged" else EXIT_NOT_CONVERGED

@@ -42,7 +42,7 @@ def run(args) -> int:
     if args.param == "object.rolling_friction":                  # a sweep into friction needs its derivatives
         structure = scenario.with_friction(structure)
     check_request(structure, params, args.param, values, args.lanes)   # before the planner's build
-    planner = JitPlanner(structure, params)
+    planner = JitPlanner.for_structure(structure, params)
     sweep = Sweep(planner, params, args.param, args.devices, args.lanes)
     compile_seconds = sweep.compile(len(values))
     sol, seconds = sweep(values)

@@ -42,7 +42,7 @@ class Build:
         """Built from scratch at the task `params` (patterns at its `pattern_params`), the kernels and
         the start function compiled ahead of time."""
         self._begin(structure)
-        self.start = _Compiled(self.start.lower(jax.tree_util.tree_map(np.asarray, params)).compile(), self.start)
+        self.start = _Compiled(_compile(self.start, (jax.tree_util.tree_map(np.asarray, params),)), self.start)
         lo, hi, guess, s = self.split(self.start(params))
         tr = self.tr
         self.kernels = Kernels(tr.objective, tr.eq, tr.ineq, tr.n, tr.pattern_params(params), s, guess)
@@ -96,7 +96,7 @@ class Build:
         for k, fn in self._functions().items():
             if isinstance(executables.get(k), _Compiled):
                 continue
-            compiled = executables[k] if k in executables else fn.lower(*args[k]).compile()
+            compiled = executables[k] if k in executables else _compile(fn, args[k])
             wrapped = _Compiled(compiled, fn)
             if k == "start":
                 self.start = wrapped
@@ -128,11 +128,27 @@ class Build:
             args = {"start": (np_params,), **build.kernels.arguments(np_params)}
             if set(payloads) != set(args):
                 raise ValueError("executables missing")
-            build._install({k: store.executable(payloads[k], args[k]) for k in args}, params)
+            executables = {k: store.executable(payloads[k], args[k]) for k in args}
+            for k, compiled in executables.items():        # each runs, or the entry is not used
+                jax.block_until_ready(compiled(*args[k]))
+            build._install(executables, params)
         except Exception:                    # noqa: BLE001 — a stored build that does not load is not used
             store.discard(name)
             return None
         return build
+
+
+def _compile(fn, args):
+    """fn compiled ahead of time at args, by XLA itself and not from JAX's persistent compilation
+    cache (an executable read from there is not whole once serialised again): under compiler
+    options of its own (their default values), so that no entry of that cache has its key, and
+    with nothing written to that cache meanwhile."""
+    keep = jax.config.jax_persistent_cache_min_compile_time_secs
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", float("inf"))
+    try:
+        return fn.lower(*args).compile({"xla_embed_ir_in_executable": False})
+    finally:
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", keep)
 
 
 class _Compiled:

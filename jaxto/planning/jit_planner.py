@@ -4,8 +4,10 @@
     sol = jax.jit(planner.solve)(params)                      # one task
     sols = jax.vmap(planner.solve)(batched_params)            # a batch study
 
-Built once per static structure (modes, knots, dimension, method): the derivative patterns,
-their colourings, and the block-banded KKT layout over knots.  `solve` runs the SQP of
+Built once per static structure (modes, knots, dimension, method): the derivative patterns and
+their colourings (`jaxto.planning.builds`, shared with `Planner`), and the block-banded KKT layout
+over knots.  `JitPlanner.for_structure` keeps one planner per structure, options and reference
+task in the process, so that a second one neither builds nor compiles again.  `solve` runs the SQP of
 `solvers.sqp_jax` (a `lax.while_loop`, QPs by OSQP's ADMM in JAX); in a vmapped batch the
 converged members keep their values while the others iterate.  `plan(params)` wraps a jitted
 solve into a `Plan`.
@@ -18,6 +20,7 @@ the SQP's own factorisation, never a derivative of the iterations.  `sensitivity
 """
 from __future__ import annotations
 
+import hashlib
 import time
 from typing import NamedTuple
 
@@ -25,6 +28,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxto.planning.builds import Build
 from jaxto.planning.plan import to_plan
 from jaxto.problem import object_models, scenario
 from jaxto.problem.phases import CONTACT, Structure
@@ -54,29 +58,46 @@ class Solution(NamedTuple):
         return [STATUSES[int(s)] for s in np.atleast_1d(np.asarray(self.status))]
 
 
+_PLANNERS: dict = {}
+
+
 class JitPlanner:
     def __init__(self, structure: Structure, reference_params, options=None):
         """reference_params: a task of this structure (sparsity, scaling and which variables are bounded)."""
         self.structure = structure
-        self.tr = object_models.transcription(structure)
+        build = Build.of(structure, reference_params)
+        self.tr = build.tr
         self.options = dict(options or {})
         p = reference_params
-        self.nlp = self.tr.scaled_nlp(p, self.tr.initial_guess(p))
-        lo, hi = self.tr.bounds(p)
-        bounded = np.flatnonzero(np.isfinite(np.asarray(lo)) | np.isfinite(np.asarray(hi)))
+        self.nlp = build.nlp(p)
+        lo, hi, _, _ = build.split(build.start(p))
+        bounded = np.flatnonzero(np.isfinite(lo) | np.isfinite(hi))
         self.sqp = JaxSQP(self.nlp, bounded, blocks=(structure.n_knots, self.tr.n_knot_vars // structure.n_knots),
                           options=self.options)
         self._contact_phase = jnp.asarray([ph.mode == CONTACT for ph in structure.phases], dtype=float)
         self._knots = jnp.asarray([ph.knots for ph in structure.phases], dtype=float)
-        self.implicit = Implicit(self.sqp, self.tr.bounds, p)
+        self.implicit = Implicit(self.sqp, self.tr.bounds, p, build.mirror)
         self._core = jax.custom_jvp(self._solve_core)
         self._core.defjvp(self._core_jvp)
         self._plan = jax.jit(self.solve)
 
     @classmethod
+    def for_structure(cls, structure: Structure, reference_params, options=None) -> JitPlanner:
+        """The process's planner of this structure, options and reference task (built on first use):
+        its jitted `solve` and `plan` are compiled once for all of them."""
+        leaves, tree = jax.tree_util.tree_flatten(reference_params)
+        digest = hashlib.sha256(str(tree).encode())
+        for v in leaves:
+            digest.update(np.asarray(v, dtype=np.float64).tobytes())
+        k = (structure, repr(sorted((options or {}).items())), digest.hexdigest())
+        if k not in _PLANNERS:
+            _PLANNERS[k] = cls(structure, reference_params, options)
+        return _PLANNERS[k]
+
+    @classmethod
     def from_scenario(cls, source, options=None):
         structure, params = scenario.load(source)
-        return cls(structure, params, options), params
+        return cls.for_structure(structure, params, options), params
 
     def solve(self, params, x0=None) -> Solution:
         """Plan the task `params` (pure JAX, differentiable in params) from the default guess, or from x0."""

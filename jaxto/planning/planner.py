@@ -42,7 +42,7 @@ class Planner:
         self.jit = None
         self._sqp = None                      # the last solve's SQP, whose QP set-ups the next one reuses
         if self.qp == "jax":
-            self.jit = JitPlanner(structure, p, self.options)
+            self.jit = JitPlanner.for_structure(structure, p, self.options)
             self.nlp = self.jit.nlp
         else:
             self.options = {"row_labels": self.build.labels, **self.options}

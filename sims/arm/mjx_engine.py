@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-from mujoco import mjx
 
 from sims import controller, engines, friction
 from sims.arm.controller import ArmReference, row_at, sensed_force, ticks, torque
 from sims.arm.lwr import NQ_OBJECT
+from sims.quiet_mjx import mjx
 from sims.trace import Trace, f32, mjx_normal_force
 
 

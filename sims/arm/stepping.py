@@ -15,12 +15,12 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
-from mujoco import mjx
 
 from sims import controller, engines
 from sims.arm import c_engine, mjx_engine
 from sims.arm.controller import ticks
 from sims.arm.lwr import NQ_OBJECT
+from sims.quiet_mjx import mjx
 from sims.trace import Trace, c_normal_force, f32, f32_batch, mjx_normal_force
 
 

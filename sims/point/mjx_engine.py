@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-from mujoco import mjx
 
 from sims import controller, friction
 from sims.controller import Reference, control
+from sims.quiet_mjx import mjx
 from sims.trace import Trace, f32, mjx_normal_force
 
 

@@ -30,7 +30,7 @@ AXES = ("x", "y", "z")
 @dataclasses.dataclass(frozen=True)
 class Scene:
     """The point end-effector's scene (its fields in SI units); the sims.robots name "point" (alias "floating")."""
-    robot: ClassVar[str] = "floating"      # the robot's name in study summaries
+    robot: ClassVar[str] = "point"         # the robot's name in study summaries (sims.robots)
     dimensions: ClassVar[tuple] = (1, 2, 3)  # the values `dim` may take
     engines: ClassVar[dict] = {"mjx": Engine(mjx_engine.make_rollout, MjxStepper),
                                "c": Engine(c_engine.make_rollout, CStepper)}

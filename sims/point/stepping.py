@@ -14,11 +14,11 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
-from mujoco import mjx
 
 from sims import controller, engines, friction
 from sims.controller import control
 from sims.point.mjx_engine import physics_step
+from sims.quiet_mjx import mjx
 from sims.trace import Trace, c_normal_force, f32, f32_batch
 
 

@@ -128,7 +128,8 @@ def run_mjx(scene: RigidScene, ref, qpos0, qvel0):
     """The same rollout in MJX (one jitted scan, in MJX's dtype: float64 under jax_enable_x64); gaps as `run_c`'s."""
     import jax
     import jax.numpy as jnp
-    from mujoco import mjx
+
+    from sims.quiet_mjx import mjx
 
     m = mjx.put_model(scene.model())
     d0 = mjx.make_data(m)
