@@ -45,7 +45,7 @@ def reference(Pu, A, q, l, u):
     s = osqp.OSQP()
     s.setup(sp.csc_matrix(Pu), q, sp.csc_matrix(A), l, u, verbose=False, eps_abs=1e-10, eps_rel=1e-10,
             polishing=True, max_iter=100000)
-    r = s.solve()
+    r = s.solve(raise_error=False)
     assert r.info.status == "solved"
     return r.x, r.y, r.info.obj_val
 
