@@ -9,7 +9,6 @@ from solvers.diagnosis import diagnose
 from solvers.nlp import ScaledNLP
 from solvers.result import STATUSES, Result
 from solvers.sqp import SQP
-from solvers.sqp_jax import JaxSQP
 
 
 def solve(objective, x0, *, eq=None, ineq=None, lower=None, upper=None, params=None, options=None) -> Result:
@@ -41,6 +40,7 @@ def solve(objective, x0, *, eq=None, ineq=None, lower=None, upper=None, params=N
 
 def run_jax(nlp, x0, lower, upper, params, options=None) -> Result:
     """The whole SQP as one jitted function (QPs by OSQP's ADMM in JAX); the same Result."""
+    from solvers.sqp_jax import JaxSQP  # the JAX SQP loads only where it is asked for
     bounded = np.flatnonzero(np.isfinite(lower) | np.isfinite(upper))
     sqp = JaxSQP(nlp, bounded, options={k: v for k, v in (options or {}).items() if k != "verbose"})
     st = jax.jit(sqp.solve)(x0, jnp.asarray(lower), jnp.asarray(upper), params)

@@ -94,6 +94,6 @@ def test_a_stale_key_is_not_used(small, fresh, monkeypatch):
     builds._BUILDS.clear()
     Planner(structure, params)
     assert len(list(fresh.glob("*.npz"))) == 2      # a new entry under the new key
-    name = store.key(structure, builds.signature(builds.Build.of(structure, params).tr.pattern_params(params)))
+    name = store.key(structure, builds.signature(params))
     (fresh / f"{name}.npz").write_bytes(old.read_bytes())          # the old entry under the new name
     assert store.load(name) is None and not (fresh / f"{name}.npz").exists()

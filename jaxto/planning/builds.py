@@ -11,6 +11,7 @@ functions: its own scaling, at its own reference task, as a planner built alone 
 """
 from __future__ import annotations
 
+import hashlib
 import json
 
 import jax
@@ -26,9 +27,19 @@ from solvers.nlp import Kernels, ScaledNLP
 _BUILDS: dict = {}
 
 
+def digest(params) -> str:
+    """SHA-256 of a task's tree and values (a key part for what bakes a task in)."""
+    leaves, tree = jax.tree_util.tree_flatten(params)
+    h = hashlib.sha256(str(tree).encode())
+    for v in leaves:
+        h.update(np.asarray(v, dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
 def signature(params) -> tuple:
     """Which numbers of a task are zero (and the tree and shapes of its parameters): tasks of one
-    structure alike in this share derivative patterns."""
+    structure alike in this share derivative patterns (those found at the task's `pattern_params`;
+    tasks that differ only where those set a value, the rolling friction, may share them too)."""
     leaves, tree = jax.tree_util.tree_flatten(params)
     return str(tree), tuple((np.shape(v), np.flatnonzero(np.ravel(np.asarray(v)) == 0).tobytes()) for v in leaves)
 
@@ -42,7 +53,7 @@ class Build:
         """Built from scratch at the task `params` (patterns at its `pattern_params`), the kernels and
         the start function compiled ahead of time."""
         self._begin(structure)
-        self.start = _Compiled(_compile(self.start, (jax.tree_util.tree_map(np.asarray, params),)), self.start)
+        self.start = _Compiled(store.compile_whole(self.start, (jax.tree_util.tree_map(np.asarray, params),)), self.start)
         lo, hi, guess, s = self.split(self.start(params))
         tr = self.tr
         self.kernels = Kernels(tr.objective, tr.eq, tr.ineq, tr.n, tr.pattern_params(params), s, guess)
@@ -59,7 +70,7 @@ class Build:
     @classmethod
     def of(cls, structure: Structure, params) -> Build:
         """The build of this structure and signature: the process's, the disk's, or a new one (stored)."""
-        k = (structure, signature(object_models.transcription(structure).pattern_params(params)))
+        k = (structure, signature(params))
         if k not in _BUILDS:
             name = store.key(*k) if store.folder() is not None else None
             build = cls._load(structure, params, name) if name else None
@@ -96,7 +107,7 @@ class Build:
         for k, fn in self._functions().items():
             if isinstance(executables.get(k), _Compiled):
                 continue
-            compiled = executables[k] if k in executables else _compile(fn, args[k])
+            compiled = executables[k] if k in executables else store.compile_whole(fn, args[k])
             wrapped = _Compiled(compiled, fn)
             if k == "start":
                 self.start = wrapped
@@ -136,19 +147,6 @@ class Build:
             store.discard(name)
             return None
         return build
-
-
-def _compile(fn, args):
-    """fn compiled ahead of time at args, by XLA itself and not from JAX's persistent compilation
-    cache (an executable read from there is not whole once serialised again): under compiler
-    options of its own (their default values), so that no entry of that cache has its key, and
-    with nothing written to that cache meanwhile."""
-    keep = jax.config.jax_persistent_cache_min_compile_time_secs
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", float("inf"))
-    try:
-        return fn.lower(*args).compile({"xla_embed_ir_in_executable": False})
-    finally:
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", keep)
 
 
 class _Compiled:

@@ -20,7 +20,6 @@ the SQP's own factorisation, never a derivative of the iterations.  `sensitivity
 """
 from __future__ import annotations
 
-import hashlib
 import time
 from typing import NamedTuple
 
@@ -28,7 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxto.planning.builds import Build
+from jaxto.planning.builds import Build, digest
 from jaxto.planning.plan import to_plan
 from jaxto.problem import object_models, scenario
 from jaxto.problem.phases import CONTACT, Structure
@@ -61,6 +60,10 @@ class Solution(NamedTuple):
 _PLANNERS: dict = {}
 
 
+def _key(structure, params, options):
+    return structure, repr(sorted(dict(options or {}).items())), digest(params)
+
+
 class JitPlanner:
     def __init__(self, structure: Structure, reference_params, options=None):
         """reference_params: a task of this structure (sparsity, scaling and which variables are bounded)."""
@@ -69,6 +72,7 @@ class JitPlanner:
         self.tr = build.tr
         self.options = dict(options or {})
         p = reference_params
+        self.key = _key(structure, p, options)        # what its compiled functions bake in
         self.nlp = build.nlp(p)
         lo, hi, _, _ = build.split(build.start(p))
         bounded = np.flatnonzero(np.isfinite(lo) | np.isfinite(hi))
@@ -85,11 +89,7 @@ class JitPlanner:
     def for_structure(cls, structure: Structure, reference_params, options=None) -> JitPlanner:
         """The process's planner of this structure, options and reference task (built on first use):
         its jitted `solve` and `plan` are compiled once for all of them."""
-        leaves, tree = jax.tree_util.tree_flatten(reference_params)
-        digest = hashlib.sha256(str(tree).encode())
-        for v in leaves:
-            digest.update(np.asarray(v, dtype=np.float64).tobytes())
-        k = (structure, repr(sorted((options or {}).items())), digest.hexdigest())
+        k = _key(structure, reference_params, options)
         if k not in _PLANNERS:
             _PLANNERS[k] = cls(structure, reference_params, options)
         return _PLANNERS[k]

@@ -8,12 +8,11 @@ from __future__ import annotations
 
 import time
 
-import solvers
 from jaxto.planning.builds import Build
-from jaxto.planning.jit_planner import JitPlanner
 from jaxto.planning.plan import Plan, to_plan
 from jaxto.problem import scenario
 from jaxto.problem.phases import Structure
+from solvers.solve import run
 from solvers.sqp import SQP
 
 
@@ -42,6 +41,7 @@ class Planner:
         self.jit = None
         self._sqp = None                      # the last solve's SQP, whose QP set-ups the next one reuses
         if self.qp == "jax":
+            from jaxto.planning.jit_planner import JitPlanner  # its JAX SQP only where asked for
             self.jit = JitPlanner.for_structure(structure, p, self.options)
             self.nlp = self.jit.nlp
         else:
@@ -82,12 +82,12 @@ class Planner:
         hot = self.hot_start and x0 is None
         x0 = guess if x0 is None else x0
         self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=self._sqp)
-        res = solvers.run(self._sqp, x0, self._hot if hot else None)
+        res = run(self._sqp, x0, self._hot if hot else None)
         if hot and self._hot is not None and res.status != "converged":
             # the path is sensitive on hard tasks (OSQP's coarse guesses later on): never lose a solve
             # to the hot start that OSQP's own guess would converge
             self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=self._sqp)
-            res = solvers.run(self._sqp, x0)
+            res = run(self._sqp, x0)
         if hot and res.status == "converged" and res.hot_start is not None:
             self._hot = res.hot_start
         plan = self.to_plan(res, params)

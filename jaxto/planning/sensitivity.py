@@ -1,6 +1,6 @@
 """Derivatives of a plan's figures w.r.t. named task parameters (dotted keys such as ``object.mass``).
 
-    sens = Sensitivity(planner)                       # a JitPlanner; one compile per number of keys
+    sens = Sensitivity(planner)                       # a JitPlanner; one compile per number of keys (stored)
     fig, dfig, flag = sens(params, ["object.mass", "initial.velocity.1"])
     dfig["alpha"][k]                                  # dα / d(key k)
 
@@ -13,6 +13,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxto.planning import store
 from jaxto.problem import scenario
 from solvers.implicit import FLAGS
 
@@ -50,6 +51,7 @@ class Sensitivity:
             return first(fig), tang, *first(aux)
 
         self._run = jax.jit(run)
+        self._compiled = {}
 
     def __call__(self, params, keys, x0=None):
         """(figures, their derivatives with a leading axis over keys, status, flag); x0 warm-starts."""
@@ -57,7 +59,13 @@ class Sensitivity:
             scenario.get_path(params, k)                      # ScenarioError on an unknown key
         cold = x0 is None
         x0 = jnp.zeros(self.planner.tr.n) if cold else jnp.asarray(x0)
-        fig, d, status, flag = self._run(params, basis(params, keys), x0, cold)
+        args = (params, basis(params, keys), x0, np.asarray(cold))
+        if len(keys) not in self._compiled:         # kept by jaxto.planning.store where the command keeps one
+            out = jax.tree_util.tree_structure((dict.fromkeys(FIGURES, 0), dict.fromkeys(FIGURES, 0), 0, 0))
+            shapes = jax.tree_util.tree_map(lambda a: jax.ShapeDtypeStruct(np.shape(a), a.dtype), args)
+            self._compiled[len(keys)] = store.Executable(("sensitivity", *self.planner.key, len(keys)), self._run,
+                                                         shapes, out)
+        fig, d, status, flag = self._compiled[len(keys)](*args)
         return fig, d, int(status), int(flag)
 
 

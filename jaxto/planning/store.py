@@ -140,15 +140,78 @@ def discard(name: str):
             pass
 
 
-def executable(payload: bytes, args):
-    """The compiled executable of a payload, to be called with `args` (a tuple of example arguments);
-    ValueError where its argument shapes or types differ from those."""
+def executable(payload: bytes, args, out_tree=None):
+    """The compiled executable of a payload, to be called with `args` (a tuple of example arguments or
+    jax.ShapeDtypeStruct), returning a pytree of `out_tree` (default: one array); ValueError where its
+    argument shapes or types differ from those."""
     import jax
     from jax.experimental import serialize_executable
+    _initialize_lapack()
+    out_tree = jax.tree_util.tree_structure(0) if out_tree is None else out_tree
     compiled = serialize_executable.deserialize_and_load(
-        payload, jax.tree_util.tree_structure((tuple(args), {})), jax.tree_util.tree_structure(0))
-    want = [(tuple(np.shape(a)), np.dtype(a.dtype)) for a in jax.tree_util.tree_leaves(args)]
+        payload, jax.tree_util.tree_structure((tuple(args), {})), out_tree)
+    want = [(tuple(getattr(a, "shape", np.shape(a))), np.dtype(a.dtype)) for a in jax.tree_util.tree_leaves(args)]
     have = [(tuple(i.shape), np.dtype(i.dtype)) for i in jax.tree_util.tree_leaves(compiled.args_info)]
     if want != have:
         raise ValueError("argument shapes or types differ")
     return compiled
+
+
+def _initialize_lapack():
+    """Load the LAPACK routines an executable's custom calls use (lowering them does it; loading one
+    lowered elsewhere does not, and running it then crashes), as `jax.export` does for what it loads."""
+    from jax._src.lax import linalg
+    linalg.initialize_lapack()
+
+
+def compile_whole(fn, args):
+    """The jitted fn compiled ahead of time at args, by XLA itself and not from JAX's persistent
+    compilation cache (an executable read from there is not whole once serialised again): under a
+    compiler option of its own (at its default value), so that no entry of that cache has its key,
+    and with nothing written to that cache meanwhile."""
+    import jax
+    keep = jax.config.jax_persistent_cache_min_compile_time_secs
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", float("inf"))
+    try:
+        return fn.lower(*args).compile({"xla_embed_ir_in_executable": False})
+    finally:
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", keep)
+
+
+class Executable:
+    """A jitted function compiled at fixed arguments, kept as the entry of `key(*parts)`: loaded from
+    it when it holds, else compiled (`compile_whole`) and stored.  Calling it runs the executable
+    and waits for the result; a stored one that fails to run is dropped, compiled again and rerun.
+    Off (compiled each time) where the folder is off or the run spans several processes."""
+
+    def __init__(self, parts, jitted, args, out_tree):
+        import jax
+        self._jitted, self._args, self._out_tree = jitted, tuple(args), out_tree
+        self.name = key(*parts) if _folder is not None and jax.process_count() == 1 else None
+        self.loaded = False
+        entry = load(self.name) if self.name else None
+        if entry is not None:
+            try:
+                self.compiled, self.loaded = executable(entry[1]["fn"], self._args, out_tree), True
+            except Exception:                # noqa: BLE001 — an entry that does not load is not used
+                discard(self.name)
+        if not self.loaded:
+            self._compile()
+
+    def _compile(self):
+        self.compiled, self.loaded = compile_whole(self._jitted, self._args), False
+        if self.name:
+            save(self.name, {}, {"fn": self.compiled})
+
+    def __call__(self, *args):
+        import jax
+        try:
+            return jax.block_until_ready(self.compiled(*args))
+        except TypeError:                    # arguments of other types or shapes: traced and compiled by jit
+            return jax.block_until_ready(self._jitted(*args))
+        except jax.errors.JaxRuntimeError:
+            if not self.loaded:
+                raise
+            discard(self.name)
+            self._compile()
+            return jax.block_until_ready(self.compiled(*args))

@@ -9,8 +9,9 @@ import numpy as np
 from jax.sharding import NamedSharding, PartitionSpec
 
 from jaxto import figures
-from jaxto.planning import sharding
-from jaxto.planning.jit_planner import JitPlanner
+from jaxto.planning import sharding, store
+from jaxto.planning.builds import digest
+from jaxto.planning.jit_planner import JitPlanner, Solution
 from jaxto.problem import scenario
 
 GPU_LANES = 256      # lanes per non-CPU device by default (docs/benchmarks.md: the batch against lanes)
@@ -59,12 +60,15 @@ class Sweep:
         self._compiled = {}
 
     def compile(self, n: int) -> float:
-        """Compile for a batch of n (seconds; the persistent cache makes a second process fast)."""
+        """Compile for a batch of n (seconds; a second process loads it from `jaxto.planning.store`
+        where the `jaxto` command keeps one)."""
         n = sharding.padded(n, self.mesh)
         if n not in self._compiled:
             t0 = time.perf_counter()
             arg = jax.ShapeDtypeStruct((n,), jnp.float64, sharding=NamedSharding(self.mesh, PartitionSpec(sharding.AXIS)))
-            self._compiled[n] = self._fn.lower(arg).compile()
+            parts = ("sweep", *self.planner.key, digest(self.params), self.key, n, self.lanes, self.devices)
+            out = jax.tree_util.tree_structure(Solution(*range(len(Solution._fields))))
+            self._compiled[n] = store.Executable(parts, self._fn, (arg,), out)
             return time.perf_counter() - t0
         return 0.0
 
@@ -74,7 +78,7 @@ class Sweep:
         self.compile(len(values))
         fn = self._compiled[sharding.padded(len(values), self.mesh)]
         t0 = time.perf_counter()
-        sol = jax.block_until_ready(sharding.run(fn, self.mesh, values))
+        sol = jax.block_until_ready(sharding.run(fn, self.mesh, values))    # fn waits for its result too
         return sol, time.perf_counter() - t0
 
 

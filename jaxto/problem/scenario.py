@@ -12,6 +12,7 @@ import importlib.resources
 import tomllib
 from pathlib import Path
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -111,8 +112,8 @@ def with_friction(structure):
 
 def to_arrays(tree):
     """The nested dict of JAX float64 arrays of a nested dict of numbers and lists (put on the device
-    from NumPy: a conversion inside JAX would compile once per shape)."""
-    return {k: to_arrays(v) if isinstance(v, dict) else jnp.asarray(np.asarray(v, dtype=np.float64))
+    from NumPy: a conversion by jnp.asarray compiles a small function per shape)."""
+    return {k: to_arrays(v) if isinstance(v, dict) else jax.device_put(np.asarray(v, dtype=np.float64))
             for k, v in tree.items()}
 
 
