@@ -54,12 +54,12 @@ class Implicit:
 
     def __init__(self, sqp, bounds, params, mirror=None):
         """params: a reference task (to find the two-sided bounds among the inequality rows);
-        mirror: those rows' `mirrors` when known (of the same NLP)."""
+        mirror: those rows' pairs (`solvers.nlp.Kernels.mirrors`) when known."""
         self.sqp, self.nlp, self.kkt, self.bounds = sqp, sqp.nlp, sqp.kkt, bounds
         n, me, mi, nb = sqp.sizes
         self._probe = jnp.asarray(1.0 + (np.arange(mi + nb) % 7) / 7.0)   # fixed weights for the span test
         if mirror is None:
-            mirror = mirrors(self.nlp, params) if mi else np.zeros(0, int)
+            mirror = self.nlp.kernels.mirrors(params, self.nlp.s) if mi else np.zeros(0, int)
         self._mirror = jnp.asarray(mirror)
 
     def point(self, st, params, converged) -> KKTPoint:
@@ -137,14 +137,3 @@ class Implicit:
         dbound = jnp.where(pt.upper, dhi[b], dlo[b]) / nlp.s[b]
         dz, _ = self._solve(pt, -dg, jnp.where(pt.W, jnp.concatenate([-dc, dbound]), 0.0))
         return jnp.where(pt.flag >= SINGULAR, 0.0, dz * nlp.s)
-
-
-def mirrors(nlp, params, seed=0):
-    """For each inequality row the row whose gradient is its negative everywhere (the other half of a
-    two-sided bound), else -1: compared at two random points (NumPy, of size m_in)."""
-    rng = np.random.default_rng(seed)
-    jac = lambda z: nlp.kernels.dense_jacobians(z, params, nlp.s)[1]   # noqa: E731
-    key = np.concatenate([jac(rng.standard_normal(nlp.n)) for _ in range(2)], 1)
-    key = np.round(key, 12) + 0.0
-    index = {k.tobytes(): i for i, k in enumerate(key)}
-    return np.asarray([index.get((0.0 - k).tobytes(), -1) for k in key], dtype=int)

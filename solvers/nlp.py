@@ -187,10 +187,15 @@ class Kernels:
         d = self.derivatives(z, le, li, params, sc)
         return jnp.concatenate([jnp.ravel(d[k]) for k in self.flat_slices])   # the order derivatives_np splits in
 
-    def dense_jacobians(self, z, params, s):
-        """(∂eq/∂z, ∂ineq/∂z) dense at z, x = s ⊙ z (NumPy)."""
-        je, ji = self._jac(jnp.asarray(z), params, jnp.asarray(s))
-        return np.asarray(je), np.asarray(ji)
+    def mirrors(self, params, s, seed=0) -> np.ndarray:
+        """For each inequality row the row whose gradient is its negative everywhere (the other half
+        of a two-sided bound), else -1: compared at two random points z (x = s ⊙ z), of size m_in."""
+        rng = np.random.default_rng(seed)
+        key = np.concatenate([np.asarray(self._jac(jnp.asarray(rng.standard_normal(self.n)), params, jnp.asarray(s))[1])
+                              for _ in range(2)], 1)
+        key = np.round(key, 12) + 0.0
+        index = {k.tobytes(): i for i, k in enumerate(key)}
+        return np.asarray([index.get((0.0 - k).tobytes(), -1) for k in key], dtype=int)
 
 
 class ScaledNLP:

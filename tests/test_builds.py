@@ -97,3 +97,19 @@ def test_a_stale_key_is_not_used(small, fresh, monkeypatch):
     name = store.key(structure, builds.signature(params))
     (fresh / f"{name}.npz").write_bytes(old.read_bytes())          # the old entry under the new name
     assert store.load(name) is None and not (fresh / f"{name}.npz").exists()
+
+
+def test_a_stored_executable_is_loaded_checked_and_rebuilt(fresh):
+    store.configure(fresh)
+    fn = jax.jit(lambda x: {"twice": 2.0 * x, "sum": x.sum()})
+    args = (jax.ShapeDtypeStruct((3,), np.float64),)
+    out = jax.tree_util.tree_structure({"twice": 0, "sum": 0})
+    first = store.Executable(("test", 1), fn, args, out)
+    assert not first.loaded and first(np.arange(3.0))["sum"] == 3.0
+    second = store.Executable(("test", 1), fn, args, out)
+    assert second.loaded and np.array_equal(second(np.arange(3.0))["twice"], [0.0, 2.0, 4.0])
+    (entry,) = fresh.glob("*.npz")
+    entry.write_bytes(entry.read_bytes()[:-100])                   # a truncated entry
+    third = store.Executable(("test", 1), fn, args, out)
+    assert not third.loaded and third(np.ones(3))["sum"] == 3.0
+    assert not store.Executable(("test", 2), fn, args, out).loaded    # another key: not that entry

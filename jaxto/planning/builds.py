@@ -21,7 +21,6 @@ import numpy as np
 from jaxto.planning import store
 from jaxto.problem import object_models
 from jaxto.problem.phases import Structure
-from solvers.implicit import mirrors
 from solvers.nlp import Kernels, ScaledNLP
 
 _BUILDS: dict = {}
@@ -46,21 +45,21 @@ def signature(params) -> tuple:
 
 class Build:
     """The structure's transcription `tr`, `kernels`, `labels` (the solver's row_labels option),
-    `mirror` (solvers.implicit.mirrors of the inequality rows) and `start(params)` → one flat array
+    `mirror` (the two-sided pairs of inequality rows, `Kernels.mirrors`) and `start(params)` → one flat array
     [lower, upper, first guess, variable scale] (compiled)."""
 
     def __init__(self, structure: Structure, params):
-        """Built from scratch at the task `params` (patterns at its `pattern_params`), the kernels and
-        the start function compiled ahead of time."""
+        """Built from scratch at the task `params` (patterns at its `pattern_params`), the start function
+        and the kernels compiled ahead of time."""
         self._begin(structure)
-        self.start = _Compiled(store.compile_whole(self.start, (jax.tree_util.tree_map(np.asarray, params),)), self.start)
+        self._install({}, params, ("start",))
         lo, hi, guess, s = self.split(self.start(params))
         tr = self.tr
         self.kernels = Kernels(tr.objective, tr.eq, tr.ineq, tr.n, tr.pattern_params(params), s, guess)
         self.labels = tr.row_labels(params)
-        self._install({"start": self.start}, params)
+        self._install({}, params, Kernels.JITTED)
         nlp = self.nlp(params)
-        self.mirror = mirrors(nlp, params) if nlp.m_in else np.zeros(0, int)
+        self.mirror = self.kernels.mirrors(params, nlp.s) if nlp.m_in else np.zeros(0, int)
 
     def _begin(self, structure):
         self.structure = structure
@@ -96,19 +95,15 @@ class Build:
         return ScaledNLP.from_kernels(self.kernels, s, self.kernels.scaling(guess / s, params, s))
 
     # --- compiled functions -------------------------------------------------------------------
-    def _functions(self) -> dict:
-        return {"start": self.start, **{k: getattr(self.kernels, k) for k in Kernels.JITTED}}
-
-    def _install(self, executables: dict, params):
-        """Use each executable given (name → jax.stages.Compiled), compiling the others ahead of time
-        at the shapes and types of `params`; each falls back to its jitted function for others."""
-        args = {"start": (jax.tree_util.tree_map(np.asarray, params),),
-                **self.kernels.arguments(jax.tree_util.tree_map(np.asarray, params))}
-        for k, fn in self._functions().items():
-            if isinstance(executables.get(k), _Compiled):
-                continue
-            compiled = executables[k] if k in executables else store.compile_whole(fn, args[k])
-            wrapped = _Compiled(compiled, fn)
+    def _install(self, executables: dict, params, names=("start", *Kernels.JITTED)):
+        """Use the executable given for each of `names` (name → jax.stages.Compiled), compiling the
+        others ahead of time at the shapes and types of `params`; each falls back to its jitted
+        function for arguments of other shapes or types."""
+        np_params = jax.tree_util.tree_map(np.asarray, params)
+        for k in names:
+            fn = self.start if k == "start" else getattr(self.kernels, k)
+            args = (np_params,) if k == "start" else self.kernels.arguments(np_params)[k]
+            wrapped = _Compiled(executables[k] if k in executables else store.compile_whole(fn, args), fn)
             if k == "start":
                 self.start = wrapped
             else:
@@ -119,7 +114,8 @@ class Build:
         labels = {k: [None if v is None else str(v) for v in rows] for k, rows in self.labels.items()}
         arrays = {**self.kernels.state(), "mirror": self.mirror,
                   "labels": np.frombuffer(json.dumps(labels).encode(), np.uint8)}
-        store.save(name, arrays, {k: fn.compiled for k, fn in self._functions().items()})
+        store.save(name, arrays, {"start": self.start.compiled,
+                                  **{k: getattr(self.kernels, k).compiled for k in Kernels.JITTED}})
 
     @classmethod
     def _load(cls, structure, params, name):

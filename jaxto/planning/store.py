@@ -94,16 +94,23 @@ def save(name: str, arrays: dict, executables: dict):
     from jax.experimental import serialize_executable
     members = {f"a_{k}": np.asarray(v) for k, v in arrays.items()}
     for k, compiled in executables.items():
-        payload, _, _ = serialize_executable.serialize(compiled)
+        try:
+            payload, _, _ = serialize_executable.serialize(compiled)
+        except (ValueError, NotImplementedError):       # an executable that cannot be serialised: no entry
+            return
         members[f"x_{k}"] = np.frombuffer(payload, dtype=np.uint8)
     manifest = {"format": FORMAT, "name": name, "digests": {k: _digest(v) for k, v in members.items()}}
     members["manifest"] = np.frombuffer(json.dumps(manifest).encode(), dtype=np.uint8)
     try:
         _folder.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=_folder, prefix=".tmp-", suffix=".npz")
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **members)
-        os.replace(tmp, _folder / f"{name}.npz")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, **members)
+            os.replace(tmp, _folder / f"{name}.npz")
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
     except OSError:
         return
 
