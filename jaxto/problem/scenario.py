@@ -12,7 +12,9 @@ import importlib.resources
 import tomllib
 from pathlib import Path
 
+import jax
 import jax.numpy as jnp
+import numpy as np
 
 from jaxto.problem import body, robust_approach
 from jaxto.problem.phases import CONTACT, FREE, Phase, Structure
@@ -119,7 +121,10 @@ def with_stiffness_limit(structure, params, max_stiffness):
 
 
 def to_arrays(tree):
-    return {k: to_arrays(v) if isinstance(v, dict) else jnp.asarray(v, dtype=jnp.float64) for k, v in tree.items()}
+    """The nested dict of JAX float64 arrays of a nested dict of numbers and lists (put on the device
+    from NumPy: a conversion by jnp.asarray compiles a small function per shape)."""
+    return {k: to_arrays(v) if isinstance(v, dict) else jax.device_put(np.asarray(v, dtype=np.float64))
+            for k, v in tree.items()}
 
 
 def set_path(params, key: str, value):
