@@ -1,6 +1,6 @@
 """MJX rollouts per second against MuJoCo's C engine, same scene and closed-loop controller.
 
-    python scripts/bench_rollouts.py [--sizes 1024 4096 16384] [--steps 2000] [--playback time] [--robot floating|arm] [--json]
+    python scripts/bench_rollouts.py [--sizes 1024 4096 16384] [--steps 2000] [--playback time] [--robot point|arm] [--json]
 
 MJX: one jitted vmap of `lax.scan` over `mjx.step` with the impedance controller in the scan,
 timed after a compile call. C engine: `sims.rollout(scene, "c")` (the same controller, a Python
@@ -25,7 +25,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 _WORK = {}
 
 
-def setup(steps, robot="floating"):
+def setup(steps, robot="point"):
     """The halt plan's Reference (planned on the CPU), its scene and initial state, for the robot."""
     import jax
     jax.config.update("jax_enable_x64", True)
@@ -128,7 +128,7 @@ def main(argv=None):
     p.add_argument("--playback", default="time", choices=("time", "trigger", "progress"))
     p.add_argument("--c-rollouts", type=int, default=32, help="closed-loop C rollouts timed per setting")
     p.add_argument("--workers", type=int, default=os.cpu_count(), help="processes for the pooled C engine")
-    p.add_argument("--robot", default="floating", choices=("floating", "arm"))
+    p.add_argument("--robot", default="point", choices=("point", "floating", "arm"))
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
     sc, ref, state = setup(a.steps, a.robot)

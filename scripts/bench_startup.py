@@ -1,6 +1,7 @@
 """Start-up of the `jaxto` command in fresh processes, against CasADi + IPOPT doing the same work.
 
     python scripts/bench_startup.py [--repeat 3] [--files 40] [--json]
+    python scripts/bench_startup.py --breakdown [--json]
 
 Side by side, each a fresh process timed from start to exit (median of --repeat; the empty-cache
 runs once each, every one in a new empty cache folder):
@@ -11,7 +12,9 @@ runs once each, every one in a new empty cache folder):
   * the same start-up for halt_push, `jaxto sweep` and `jaxto sensitivity`;
   * scripts/casadi_peer.py on halt and halt_push (import, build, solve, print).
 Targets (docs/benchmarks.md): `jaxto plan halt` ≤ 2 s warm, ≤ 8 s empty; the files ≤ 2 s beyond one
-file; the second Planner ≤ 50 ms.
+file; the second Planner ≤ 50 ms.  `--breakdown`: where the seconds of a fresh `jaxto plan halt`
+go, phase by phase (imports, scenario, build, first solve; in the build: JAX's tracing, lowering
+and XLA compilation, the patterns, the store), with the cache empty and then warm.
 """
 from __future__ import annotations
 
@@ -42,6 +45,60 @@ built = time.perf_counter() - t0
 plan = planner.solve(other)
 print(json.dumps({"build_ms": 1e3 * built, "status": plan.status}))
 """
+
+BREAKDOWN = """
+import time
+T0 = time.perf_counter()
+import collections, functools, json
+import jax
+phases = {"import jax": time.perf_counter() - T0}
+events = collections.defaultdict(float)
+jax.monitoring.register_event_duration_secs_listener(lambda n, d, **k: events.__setitem__(n, events[n] + d))
+t = time.perf_counter()
+from jaxto.cli import enable_compilation_cache
+from jaxto.planning import builds, planner, store
+from jaxto.problem import scenario
+from solvers import nlp
+phases["import jaxto (beyond jax)"] = time.perf_counter() - t
+enable_compilation_cache()
+inner = collections.defaultdict(float)
+def timed(owner, name, label):
+    f = getattr(owner, name)
+    @functools.wraps(f)
+    def g(*a, **k):
+        t = time.perf_counter()
+        try:
+            return f(*a, **k)
+        finally:
+            inner[label] += time.perf_counter() - t
+    setattr(owner, name, g)
+timed(nlp.Kernels, "_detect", "build: patterns (dense derivatives)")
+timed(store, "compile_whole", "build: compiling the kernels and start")
+timed(store, "load", "build: store read and checksums")
+timed(store, "executable", "build: store executables loaded")
+timed(store, "save", "build: store written")
+t = time.perf_counter(); structure, params = scenario.load("halt"); phases["scenario read and checked"] = time.perf_counter() - t
+t = time.perf_counter(); p = planner.Planner(structure, params); phases["planner build"] = time.perf_counter() - t
+built = dict(events)
+t = time.perf_counter(); plan = p.solve(params); phases["first solve"] = time.perf_counter() - t
+phases["total"] = time.perf_counter() - T0
+for k, e in (("tracing", "/jax/core/compile/jaxpr_trace_duration"), ("lowering", "/jax/core/compile/jaxpr_to_mlir_module_duration"),
+             ("XLA compilation", "/jax/core/compile/backend_compile_duration")):
+    phases[f"build: {k}"] = built.get(e, 0.0)
+    phases[f"first solve: {k}"] = events.get(e, 0.0) - built.get(e, 0.0)
+phases.update(inner)
+print(json.dumps(phases))
+"""
+
+
+def breakdown():
+    """The phases of a fresh `halt` plan, cache empty then warm (medians of three warm runs)."""
+    base = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**base, "JAXTO_CACHE_DIR": tmp}
+        runs = [json.loads(timed([sys.executable, "-c", BREAKDOWN], env)[2].strip().splitlines()[-1]) for _ in range(4)]
+    warm = {k: statistics.median(r.get(k, 0.0) for r in runs[1:]) for k in runs[1]}
+    return {"empty": runs[0], "warm": warm, "date": time.strftime("%Y-%m-%d")}
 
 
 def timed(cmd, env, repeat=1):
@@ -118,8 +175,18 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per warm case (median)")
     ap.add_argument("--files", type=int, default=40, help="scenario files of one structure for `jaxto plan`")
+    ap.add_argument("--breakdown", action="store_true", help="the phases of one fresh `jaxto plan halt`")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
+    if a.breakdown:
+        r = breakdown()
+        if a.json:
+            print(json.dumps(r))
+            return
+        print(f"{'phase':<44}{'cache empty s':>15}{'cache warm s':>14}")
+        for k in dict.fromkeys([*r["empty"], *r["warm"]]):
+            print(f"{k:<44}{r['empty'].get(k, 0.0):>15.3f}{r['warm'].get(k, 0.0):>14.3f}")
+        return
     r = measure(a.repeat, a.files)
     if a.json:
         print(json.dumps(r))

@@ -1,5 +1,6 @@
 """The `jaxto plan` command: JSON contract, exit codes, clear errors on bad input."""
 import json
+import os
 import subprocess
 import sys
 
@@ -105,3 +106,13 @@ def test_absurd_values_give_clean_json_and_exit_1(tmp_path):
     assert len(lines) == 1                              # nothing but the JSON line on stdout
     assert json.loads(lines[0])["status"] != "converged"
     assert "Traceback" not in r.stderr
+
+
+def test_plan_imports_no_simulation_nor_figures_nor_optax_and_prints_no_notice(tmp_path):
+    code = ("import sys; from jaxto.cli import main; main(['plan', 'halt', '--json']); "
+            "print([m for m in ('mujoco', 'matplotlib', 'optax') if m in sys.modules])")
+    env = {**os.environ, "JAXTO_CACHE_DIR": str(tmp_path / "cache")}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, env=env)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip().splitlines()[-1] == "[]"
+    assert "Warning" not in r.stderr and "Failed to import" not in r.stdout + r.stderr
