@@ -129,9 +129,8 @@ def test_render_cli_writes_what_it_says(aware, monkeypatch, tmp_path, capsys):
 @pytest.mark.parametrize("argv, flag", [(["--bogus"], "--bogus"), (["--method", "clever"], "--method"),
                                         (["--robot", "hexapod"], "--robot"), (["--fps", "x"], "--fps")])
 def test_render_bad_flag_exits_2_naming_it(argv, flag, capsys):
-    with pytest.raises(SystemExit) as e:
-        cli.main(["render", "halt", *argv])
-    assert e.value.code == 2 and flag in capsys.readouterr().err
+    assert cli.main(["render", "halt", *argv]) == 2
+    assert flag in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("argv, flag", [(["--size", "0", "120"], "--size"), (["--fps", "0"], "--fps"),

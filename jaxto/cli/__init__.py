@@ -46,8 +46,12 @@ def enable_compilation_cache():
 
 
 def main(argv=None) -> int:
+    """Run the command line `argv` (default sys.argv[1:]); returns the exit code (a bad flag: 2, argparse's)."""
     parser, modules = _parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:               # --help (0) or a bad flag (2, argparse's message on stderr)
+        return e.code
     choose_gl()                       # before mujoco is imported: headless, MuJoCo renders through EGL
     enable_compilation_cache()
     try:
