@@ -12,7 +12,6 @@ import numpy as np
 
 from jaxto.problem import guess, physics, robust_approach
 from jaxto.problem.phases import CONTACT, Structure
-from solvers.nlp import ScaledNLP
 
 FIELDS = ("y", "yd", "c", "cd", "cdd", "f", "fd")
 PATTERN_FRICTION = 0.01     # μ_r of the task at which derivative patterns are detected
@@ -209,12 +208,6 @@ class Transcription:
         obj = params["object"]
         mu = PATTERN_FRICTION if self.s.friction else 0.0
         return {**params, "object": {**obj, "rolling_friction": jnp.full_like(obj["rolling_friction"], mu)}}
-
-    def scaled_nlp(self, params, x_ref):
-        """The problem as the solvers see it: scaled at the reference task `params` (x_ref its
-        reference point), derivative patterns found at `pattern_params`."""
-        return ScaledNLP(self.objective, self.eq, self.ineq, self.n, params, self.typical_scale(params), x_ref,
-                         pattern_params=self.pattern_params(params))
 
     def typical_scale(self, params):
         """Typical magnitude of each variable, for the solver's variable scaling."""
