@@ -16,6 +16,11 @@ Conventions (docs/formulation.md):
   * for dimension < 3 with 3-vectors in the file, the axis of largest |ydot0| is kept,
     plus the remaining axes in x, y, z order (2-D of a y-motion: (x, y)).
 
+Two variants of the formulation that jaxto does not offer, for scripts/paper_variants.py: the desired
+force of each stage as a decision variable (``desired=(low, high, weight)``: bounds in N and a cost of
+weight per N) and the goal position imposed at the hand-over knot, the end of the halting stage
+(``goal_stage=-1``), instead of the last knot.
+
 CLI:  python scripts/casadi_peer.py SCENARIO.toml [--repeat N] [--no-expand] [--agnostic]
 """
 import argparse
@@ -68,7 +73,7 @@ def _tangents(n):
 class Peer:
     """The NLP built once for one scenario; `solve()` runs IPOPT from the default guess."""
 
-    def __init__(self, scn, expand=True, agnostic=None):
+    def __init__(self, scn, expand=True, agnostic=None, desired=None, goal_stage=1):
         self.scn = scn
         method = scn.get("method", "aware")
         self.agnostic = (method == "agnostic") if agnostic is None else bool(agnostic)
@@ -112,11 +117,15 @@ class Peer:
 
         # ---- decision variables: 7 knot blocks (N+1, nu), dT (P), alpha (L)
         nk = (N + 1) * nu
-        nx = 7 * nk + P + len(stages)
+        n_fd = len(stages) if desired is not None else 0
+        nx = 7 * nk + P + len(stages) + n_fd
         x = ca.MX.sym("x", nx)
         blk = {nm: ca.reshape(x[j * nk:(j + 1) * nk], nu, N + 1) for j, nm in enumerate(NAMES)}
         dT = x[7 * nk:7 * nk + P]
         alpha = {l: x[7 * nk + P + j] for j, l in enumerate(stages)}
+        fd_var = {l: x[7 * nk + P + len(stages) + j] for j, l in enumerate(stages) if desired is not None}
+        if desired is not None:
+            fd_l = {l: fd_var[l] * n for l in stages}
         Y, Yd, C, Cd, Cdd, F, Fd = (blk[nm] for nm in NAMES)
         lbx, ubx = np.full(nx, -np.inf), np.full(nx, np.inf)
 
@@ -160,6 +169,8 @@ class Peer:
             J += w_acc * h / 2 * (ca.sumsqr(Cdd[:, i]) + ca.sumsqr(Cdd[:, j]))
             J += w_f * h / 2 * (ca.sumsqr(F[:, i]) + ca.sumsqr(F[:, j]))
         J += w_a * sum(-l * alpha[l] for l in stages)
+        if desired is not None:
+            J += desired[2] * sum(fd_var.values())
         J += w_T * sum(self.phase_n[p] * dT[p] for p in range(P))
 
         tans = _tangents(n)
@@ -200,9 +211,12 @@ class Peer:
         if "velocity" in goal:
             fix("yd", N, vec(goal["velocity"]))
         if "position" in goal:
-            fix("y", N, vec(goal["position"]))
+            at = N if goal_stage == 1 else next(i for i in range(1, N + 1) if kstage[i - 1] == -1 and kstage[i] == 1)
+            fix("y", at, vec(goal["position"]))
         lbx[7 * nk:7 * nk + P], ubx[7 * nk:7 * nk + P] = dtlo, dthi
-        lbx[7 * nk + P:], ubx[7 * nk + P:] = alo, ahi
+        lbx[7 * nk + P:7 * nk + P + len(stages)], ubx[7 * nk + P:7 * nk + P + len(stages)] = alo, ahi
+        if desired is not None:
+            lbx[7 * nk + P + len(stages):], ubx[7 * nk + P + len(stages):] = desired[0], desired[1]
 
         # ---- default initial guess
         t = 0.05 * np.arange(N + 1)
@@ -210,8 +224,9 @@ class Peer:
         guess["y"] = y0 + t[:, None] * v0
         guess["yd"][:] = v0
         guess["c"][:] = c0
+        fd0 = [np.clip([_stage_value(frc["desired"], l) for l in stages], desired[0], desired[1])] if n_fd else []
         self.x0 = np.concatenate([guess[nm].ravel() for nm in NAMES]
-                                 + [np.full(P, 0.05), np.full(len(stages), 5.0)])
+                                 + [np.full(P, 0.05), np.full(len(stages), 5.0)] + fd0)
         self.lbx, self.ubx, self.lbg, self.ubg = lbx, ubx, np.array(lbg), np.array(ubg)
         self.nk = nk
         opts = {"ipopt.print_level": 0, "print_time": False, "expand": bool(expand),
@@ -237,6 +252,7 @@ class Peer:
         res = {
             "objective": float(sol["f"]),
             "alpha": {str(l): float(xs[7 * nk + P + j]) for j, l in enumerate(self.stages)},
+            "desired": xs[7 * nk + P + len(self.stages):].tolist(),
             "dt": dT.tolist(),
             "contact_duration": float(sum(self.phase_n[p] * dT[p] for p in range(P)
                                           if self.phase_contact[p])),
@@ -251,9 +267,10 @@ class Peer:
         return res
 
 
-def build(scenario: dict, expand: bool = True, agnostic=None) -> Peer:
-    """Build the NLP once for a parsed scenario; agnostic=None follows scenario['method']."""
-    return Peer(scenario, expand=expand, agnostic=agnostic)
+def build(scenario: dict, expand: bool = True, agnostic=None, desired=None, goal_stage=1) -> Peer:
+    """Build the NLP once for a parsed scenario; agnostic=None follows scenario['method']; desired and
+    goal_stage: the variants of the module's docstring (None and 1: the canonical formulation)."""
+    return Peer(scenario, expand=expand, agnostic=agnostic, desired=desired, goal_stage=goal_stage)
 
 
 def main(argv=None):

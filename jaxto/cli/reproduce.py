@@ -1,7 +1,8 @@
 """`jaxto reproduce --out DIR [--quick] [--robot floating|arm]`: the paper's simulation studies, planned and played in MuJoCo MJX.
 
 Writes DIR/summary.json, DIR/*.csv, DIR/*.png and DIR/REPORT.md. --quick keeps the sweeps to the
-paper's points and the hold after each plan short (a few minutes on a 2-core CPU).
+paper's points and the hold after each plan short (a few minutes on a 2-core CPU). The paper's own
+halt-push sweeps (jaxto.studies.paper_sweeps) are planned at its points in either mode.
 """
 from __future__ import annotations
 
@@ -27,7 +28,7 @@ def run(args) -> int:
     import os
 
     from jaxto.planning.planner import Planner
-    from jaxto.studies import reproduce, reproduce_report
+    from jaxto.studies import paper_sweeps, reproduce, reproduce_report
 
     if os.path.exists(args.out) and not os.path.isdir(args.out):
         raise ScenarioError(f"--out {args.out}: exists and is not a folder")
@@ -40,6 +41,10 @@ def run(args) -> int:
     log(f"halt planned ({aware.status}); compliance-only")
     summary, curves = {}, {}
     summary["compliance"], curves["compliance"] = reproduce.compliance(sim, params)
+    log("compliance-only and impact-aware in the contact calibrated to the paper's impact")
+    paper_sim = reproduce.Sim(params, args.robot, engine, contact="paper")
+    summary["compliance_paper_contact"], curves["compliance_paper_contact"], summary["aware_paper_contact"] = \
+        reproduce.paper_contact(paper_sim, aware, params, hold=0.5 if args.quick else 1.5)
     log("impact-agnostic against impact-aware")
     impact, curves["impact"] = reproduce.aware_vs_agnostic(sim, aware, params, hold=0.5 if args.quick else 1.5)
     summary["cross_check"] = impact.pop("cross_check")
@@ -49,8 +54,11 @@ def run(args) -> int:
                                    "goals": (0.25, 0.3, 0.35, 0.4, 0.45)}
     hp, curves["halt_push"] = reproduce.halt_push(sim, hold=0.3 if args.quick else 1.0, **sweep)
     summary.update(hp)
+    log("the paper's halt-push sweeps (canonical formulation and paper variant)")
+    summary["paper_sweeps"], curves["paper_sweeps"] = paper_sweeps.sweeps()
     summary["scene"] = {**dataclasses.asdict(sim.scene), "robot": sim.scene.robot, "engine": engine}
     reproduce_report.write_all(args.out, summary, curves)
     log(f"wrote {args.out}/summary.json, REPORT.md, figures and CSV")
     statuses = [aware.status, summary["agnostic"]["plan_status"], *hp["halt_push"]["status"], *hp["halt_push_goal"]["status"]]
+    # the paper's narrowest workspaces are out of reach of a 20 N halt: their status is reported, not required
     return EXIT_OK if all(s == "converged" for s in statuses) else EXIT_NOT_CONVERGED

@@ -18,7 +18,7 @@ from jaxto.problem import body, robust_approach
 from jaxto.problem.phases import CONTACT, FREE, Phase, Structure
 from jaxto.problem.validation import SCHEMA, ScenarioError, check_params, check_raw, entries  # noqa: F401 (ScenarioError re-exported)
 
-BUILTIN = ("halt", "halt_push", "halt_offcentre")
+BUILTIN = ("halt", "halt_push", "halt_offcentre", "halt_push_paper")
 
 DEFAULTS = {
     "method": "aware",
@@ -32,7 +32,7 @@ DEFAULTS = {
 
 
 def read(source: str | Path) -> dict:
-    """The raw scenario dict of a file path or a built-in name (``halt``, ``halt_push``)."""
+    """The raw scenario dict of a file path or a built-in name (BUILTIN: ``halt``, ``halt_push``, ...)."""
     try:
         p = Path(source)
         if str(source) in BUILTIN and not p.exists():

@@ -1,14 +1,18 @@
 """The paper's simulation studies, planned by jaxto and played in MJX (`jaxto reproduce`).
 
-(a) compliance-only at impact, (b) impact-agnostic against impact-aware on `halt` (with a
-MuJoCo C-engine cross-check of the MJX rollout), (c) `halt_push` over workspace limits and
-desired positions. Each study returns plain data: a summary dict and the curves to draw.
+(a) compliance-only at impact, in the default rigid contact and in the contact calibrated to the
+paper's impact (sims.contact "paper", with the impact-aware plan played there too), (b)
+impact-agnostic against impact-aware on `halt` (with a MuJoCo C-engine cross-check of the MJX
+rollout), (c) `halt_push` over workspace limits and desired positions; the paper's own halt-push
+sweeps beside its published numbers are `jaxto.studies.paper_sweeps`. Each study returns plain
+data: a summary dict and the curves to draw.
 """
 from __future__ import annotations
 
 import jax
 import numpy as np
 
+import sims.contact
 import sims.engines
 from jaxto.planning.planner import Planner
 from jaxto.problem import scenario
@@ -28,11 +32,11 @@ class Sim:
     """The studies' scene of a task and its rollouts in one engine, a batch per call (MJX: compiled once per batch shape).
 
     robot: a sims.robots name (scenes.scene); engine: one of the scene's engines, "mjx" or "c" (the
-    arm's MJX step is slow on CPU).
+    arm's MJX step is slow on CPU); contact: the scene's contact model (sims.contact.CONTACTS).
     """
 
-    def __init__(self, params, robot="point", engine="mjx"):
-        self.scene = scenes.scene(params, robot)
+    def __init__(self, params, robot="point", engine="mjx", contact="rigid"):
+        self.scene = scenes.scene(params, robot, contact)
         self.engine = engine
         self.rollouts = Rollouts(self.scene, engine)
 
@@ -59,6 +63,30 @@ def compliance(sim: Sim, params, stiffness=(10.0, 100.0, 1000.0), duration=1.6):
     summary = {"stiffness": list(stiffness), "peak_force": m["peak_force"].tolist(),
                "impulse": m["impulse"].tolist(), "diverged": m["diverged"].tolist()}
     return summary, {"time": sim.time(steps), "force": tr.force}
+
+
+def paper_contact(sim: Sim, aware, params, hold=0.5, duration=1.6):
+    """(a) in a scene of the contact calibrated to the paper's impact (a Sim of contact "paper"): the
+    compliance-only study and the impact-aware plan `aware` of task `params` played there.
+
+    Returns (compliance summary with the scene's solref and the model's contact stiffness [N/m],
+    compliance curves, `tracking` of the aware plan)."""
+    summary, curves = compliance(sim, params, duration=duration)
+    summary.update(solref=list(sim.scene.solref), contact_stiffness=sims.contact.PAPER_STIFFNESS)
+    return summary, curves, tracking(sim, aware, params, hold)
+
+
+def tracking(sim: Sim, plan, params, hold=0.5):
+    """The plan of task `params` played in the sim's scene: its planned and measured peak force [N], whether
+    contact was lost and the object halted, and the measured contact duration [s]."""
+    sc = sim.scene
+    steps = scenes.steps_for([plan], sc, hold)
+    ref = scenes.reference(plan, sc, steps)
+    tr = sim.play([ref], [params])
+    row = _row(metrics.evaluate(tr, sc.timestep, plan.normal, sc.half_size, *scenes.workspace(params),
+                                planned_force=ref.fn[None]), 0)
+    return {"planned_peak_force": plan.peak_force, "measured_peak_force": row["peak_force"],
+            "contact_lost": row["contact_lost"], "halted": row["halted"], "contact_duration": row["contact_duration"]}
 
 
 def aware_vs_agnostic(sim: Sim, aware, params, hold=1.0, agnostic=None):

@@ -6,23 +6,24 @@ import os
 import numpy as np
 
 from jaxto import figures
+from jaxto.studies import paper_sweeps_report
 
 
-def compliance_figure(out, summary, curves):
-    """compliance.png and compliance_k{K}.csv (time [s], force [N]) per stiffness, in the folder `out`.
+def compliance_figure(out, summary, curves, name="compliance", contact="rigid contact"):
+    """{name}.png and {name}_k{K}.csv (time [s], force [N]) per stiffness, in the folder `out`.
 
     summary: `reproduce.compliance`'s summary (stiffness [N/m], peak_force [N] per run); curves: its
-    curves, time (T,) [s] and force (K, T) [N]."""
+    curves, time (T,) [s] and force (K, T) [N]; contact: the scene's contact, for the title."""
     t, f = curves["time"], curves["force"]
     hit = t[np.argmax(f[0] > 0.1)]
     fig, ax = figures.subplots(figsize=(6, 3.2))
     for k, fk, peak in zip(summary["stiffness"], f, summary["peak_force"]):
         ax.plot((t - hit) * 1e3, fk, label=f"K = {k:g} N/m (peak {peak:.0f} N)")
-        figures.write_csv(os.path.join(out, f"compliance_k{k:g}.csv"), {"time": t, "force": fk}, figures.DECIMALS)
+        figures.write_csv(os.path.join(out, f"{name}_k{k:g}.csv"), {"time": t, "force": fk}, figures.DECIMALS)
     ax.set_xlim(-5, 20)
-    ax.set(xlabel="time from impact [ms]", ylabel="contact force [N]", title="compliance-only, 20 kg at 0.65 m/s")
+    ax.set(xlabel="time from impact [ms]", ylabel="contact force [N]", title=f"compliance-only, 20 kg at 0.65 m/s, {contact}")
     ax.grid(alpha=0.3), ax.legend()
-    figures.save(fig, os.path.join(out, "compliance.png"))
+    figures.save(fig, os.path.join(out, f"{name}.png"))
 
 
 def impact_figure(out, summary, curves):
@@ -77,6 +78,8 @@ def report_md(out, s):
     peaks = ", ".join(f"{p:.0f} N (K = {k:g})" for k, p in zip(c["stiffness"], c["peak_force"]))
     ws = ", ".join(f"{a:.2f} ({w:g} m)" for w, a in zip(hp["workspace"], hp["alpha_deformation"]))
     gs = ", ".join(f"{a:.2f} (y* = {g:g} m)" for g, a in zip(hg["desired_position"], hg["alpha_deformation"]))
+    cp, ap = s["compliance_paper_contact"], s["aware_paper_contact"]
+    peaks_paper = ", ".join(f"{p:.0f} N (K = {k:g})" for k, p in zip(cp["stiffness"], cp["peak_force"]))
     lost = lambda r: "lost contact" if r["contact_lost"] else "kept contact"  # noqa: E731
     halted = lambda r: "halted the object inside the workspace" if r["halted"] else "did not halt the object"  # noqa: E731
     text = f"""# jaxto reproduce
@@ -90,6 +93,13 @@ MuJoCo MJX (float32, timestep {s['scene']['timestep'] * 1e3:g} ms, solref {s['sc
 
 The paper found ≈ 680 N (Bullet) whatever the compliance; we measured {peaks}: the impact
 force is set by the rigid contact, not by the controller's stiffness.
+
+![compliance, paper contact](compliance_paper_contact.png)
+
+In the contact calibrated to the paper's impact (sims.contact "paper": a critically damped
+spring–damper of {cp['contact_stiffness'] / 1e3:.0f} kN/m, solref {cp['solref'][0] * 1e3:.2f} ms) we measured {peaks_paper}.
+The impact-aware `halt` plan played in that contact measured {ap['measured_peak_force']:.2f} N against
+{ap['planned_peak_force']:.2f} N planned; it {lost(ap)} and {halted(ap)}.
 
 ## (b) Impact-agnostic against impact-aware (`halt`)
 
@@ -114,7 +124,15 @@ Played in MJX, the planned peaks {', '.join(f'{p:.1f}' for p in hp['peak_force']
 {', '.join(f'{p:.1f}' for p in hp['measured_peak_force'] + hg['measured_peak_force'])} N, and the object was at
 {', '.join(f'{p:.3f}' for p in hp['object_position_at_plan_end'] + hg['object_position_at_plan_end'])} m when the plans ended
 (goals {', '.join(f'{g:g}' for g in [0.25] * len(hp['workspace']) + hg['desired_position'])} m).
-"""
+
+## (d) The paper's halt-push sweeps beside its published α
+
+![paper sweeps](paper_sweeps.png)
+
+The paper's task (`halt_push_paper`) at the paper's points, planned in the canonical formulation
+and in the paper variant (docs/formulation.md); planned values, each from the default first guess.
+
+{paper_sweeps_report.table(s['paper_sweeps'])}"""
     with open(os.path.join(out, "REPORT.md"), "w") as fh:
         fh.write(text)
 
@@ -122,10 +140,14 @@ Played in MJX, the planned peaks {', '.join(f'{p:.1f}' for p in hp['peak_force']
 def write_all(out, summary, curves):
     """Create the folder `out` and write the figures, CSV, summary.json and REPORT.md into it.
 
-    summary: the summary.json dict (compliance, aware, agnostic, cross_check, halt_push,
-    halt_push_goal, scene); curves: compliance, impact and halt_push curves of the studies."""
+    summary: the summary.json dict (compliance, compliance_paper_contact, aware, aware_paper_contact,
+    agnostic, cross_check, halt_push, halt_push_goal, paper_sweeps, scene); curves: the compliance
+    (both contacts), impact, halt_push and paper_sweeps curves of the studies."""
     os.makedirs(out, exist_ok=True)
     compliance_figure(out, summary["compliance"], curves["compliance"])
+    compliance_figure(out, summary["compliance_paper_contact"], curves["compliance_paper_contact"],
+                      "compliance_paper_contact", "paper contact")
+    paper_sweeps_report.figure(out, summary["paper_sweeps"], curves["paper_sweeps"])
     impact_figure(out, summary, curves["impact"])
     halt_push_figure(out, summary, curves["halt_push"])
     figures.write_json(os.path.join(out, "summary.json"), summary)

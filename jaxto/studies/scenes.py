@@ -6,10 +6,12 @@ rotating object's scene (sims.rigid) of a rigid-model plan and replay the plan i
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
+import sims.contact
 import sims.rigid.scene
 import sims.robots
 from jaxto.problem import physics, surfaces
@@ -25,9 +27,11 @@ def scene_class(robot):
         raise ScenarioError(f"--robot: one of {sorted(sims.robots.NAMES)} (got {robot!r})") from None
 
 
-def scene(params, robot="point", **kw):
+def scene(params, robot="point", contact="rigid", **kw):
     """The scene a task is played in on `robot`: the object's mass and half-size from params, the dimension
-    of its initial velocity; kw: the scene's other fields (e.g. rolling_friction).
+    of its initial velocity; contact: the tip–object contact model (sims.contact.CONTACTS: "rigid", the
+    scenes' default, or "paper", calibrated to the paper's compliance-only impact), which sets the
+    scene's solref; kw: the scene's other fields (e.g. rolling_friction).
 
     Every robot's scene takes the same references, initial states, rollouts (sims.engines) and
     metrics, so a study switches robot with this one argument. ScenarioError naming --robot for an
@@ -36,8 +40,11 @@ def scene(params, robot="point", **kw):
     dim = len(params["initial"]["velocity"])
     if dim not in kind.dimensions:
         raise ScenarioError(f"--robot {robot}: needs dimension = {' or '.join(map(str, kind.dimensions))} (got {dim})")
-    return kind(dim=dim, object_mass=float(np.asarray(params["object"]["mass"])),
-                half_size=float(params["object"]["half_size"]), **kw)
+    sc = kind(dim=dim, object_mass=float(np.asarray(params["object"]["mass"])),
+              half_size=float(params["object"]["half_size"]), **kw)
+    if contact == "rigid":
+        return sc
+    return dataclasses.replace(sc, solref=sims.contact.solref(contact, sc.object_mass, sc.ee_mass))
 
 
 def initial_state(sc, params, velocity_scale=1.0):

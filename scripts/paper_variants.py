@@ -1,0 +1,199 @@
+"""The paper's two halt-push sweeps under each candidate formulation, measured against its published α (docs/reproduce.md).
+
+The paper (section "Halt-Push the object with multi-mode TO"): at a desired position of 0.8 m, α_−1
+falls from 7.72 to 2.23 as the workspace limit grows from 0.1 to 0.5 m (its figure's points: 0.1,
+0.12, 0.2, 0.5 m); at a 0.5 m workspace it falls from 2.23 to 1.75 as the desired position moves
+from 0.8 to 0.4 m (points 0.8, 0.6, 0.4 m), with a similar contact duration and a falling peak
+force; α_+1 stays at its bound 20 throughout. Each candidate plans both sweeps, every point from
+the default first guess, and is scored on those statements:
+
+- frames (where the workspace limit w and the desired position y* are measured), in the canonical
+  formulation: "far end" (the workspace reaches w back from its far end y = 1 m, y* from the
+  object's start: `halt_push_paper`'s frame), "box centre" (the box is 0.75 ± w/2 m) and "robot"
+  (y* measured back from y = 0.95 m, against the motion, the box [0.2, 0.2 + w] m);
+- costs, in the far-end frame: a duration cost w_T (the paper: "minimize duration of motion") with
+  f_d = 20 N in both stages or a 6 N push (`halt_push_paper` is w_T = 1 with the 6 N push), the
+  window of w_T around it, and a force cost 100× the default;
+- transcriptions jaxto does not offer, in the CasADi peer (scripts/casadi_peer.py, IPOPT): the
+  desired force of each stage a decision variable within [1, 200] N at 0.03 per N, and the goal
+  imposed at the end of the halting stage; the peer also re-solves `halt_push_paper`.
+
+    python scripts/paper_variants.py [--only NAME ...] [--json FILE]
+
+prints one table row per candidate (α_−1 at every point, "inf" where infeasible or not converged,
+the relative errors against 7.72, 2.23 and 1.75, and which statements hold).
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import casadi_peer  # noqa: E402
+import jax  # noqa: E402
+
+from jaxto.planning.planner import Planner  # noqa: E402
+from jaxto.problem import scenario  # noqa: E402
+from jaxto.studies import paper_sweeps  # noqa: E402
+
+jax.config.update("jax_enable_x64", True)
+
+WORKSPACES = (0.5, 0.2, 0.12, 0.1)
+POSITIONS = (0.8, 0.6, 0.4)
+
+
+def _axis_set(raw, section, key, value):
+    raw[section][key] = [value if i == 1 else x for i, x in enumerate(raw[section][key])]
+
+
+def far_end(raw, w, y):
+    _axis_set(raw, "robot", "workspace_lo", 1.0 - w)
+    _axis_set(raw, "robot", "workspace_hi", 1.0)
+    _axis_set(raw, "initial", "ee_position", 0.95)
+    _axis_set(raw, "goal", "position", y)
+
+
+def box_centre(raw, w, y):
+    _axis_set(raw, "robot", "workspace_lo", 0.75 - w / 2)
+    _axis_set(raw, "robot", "workspace_hi", 0.75 + w / 2)
+    _axis_set(raw, "initial", "ee_position", 0.75)
+    _axis_set(raw, "goal", "position", y)
+
+
+def robot(raw, w, y):
+    _axis_set(raw, "robot", "workspace_lo", 0.2)
+    _axis_set(raw, "robot", "workspace_hi", 0.2 + w)
+    _axis_set(raw, "initial", "ee_position", 0.25)
+    _axis_set(raw, "goal", "position", 0.95 - y)
+
+
+def canonical(raw):
+    raw["cost"]["duration"] = 0.0
+    raw["force"]["desired"] = {"-1": 20.0, "1": 20.0}
+
+
+def costs(duration=0.0, push=20.0, force=1e-4):
+    def apply(raw):
+        raw["cost"].update(duration=duration, force=force)
+        raw["force"]["desired"] = {"-1": 20.0, "1": push}
+    return apply
+
+
+def _as_is(raw):
+    return None
+
+
+# name → (what, frame, formulation, solver, peer options)
+CANDIDATES = {
+    "far end": ("canonical formulation, workspace back from y = 1 m", far_end, canonical, "jaxto", {}),
+    "box centre": ("canonical formulation, box 0.75 ± w/2 m", box_centre, canonical, "jaxto", {}),
+    "robot": ("canonical formulation, y* back from y = 0.95 m", robot, canonical, "jaxto", {}),
+    "duration": ("far end + w_T = 1", far_end, costs(duration=1.0), "jaxto", {}),
+    "duration, 6 N push": ("halt_push_paper: far end + w_T = 1, f_d,+1 = 6 N", far_end, _as_is, "jaxto", {}),
+    "w_T = 0.8": ("halt_push_paper with w_T = 0.8", far_end, costs(duration=0.8, push=6.0), "jaxto", {}),
+    "w_T = 1.25": ("halt_push_paper with w_T = 1.25", far_end, costs(duration=1.25, push=6.0), "jaxto", {}),
+    "force cost": ("far end + w_f = 1e-2", far_end, costs(force=1e-2), "jaxto", {}),
+    "free f_d": ("far end, f_d per stage in [1, 200] N at 0.03/N (peer)", far_end, canonical, "peer",
+                 {"desired": (1.0, 200.0, 0.03)}),
+    "goal at halt": ("far end, y_N = y* at the end of the halting stage (peer)", far_end, canonical, "peer",
+                     {"goal_stage": -1}),
+    "peer check": ("halt_push_paper in the peer", far_end, _as_is, "peer", {}),
+}
+
+
+class Solver:
+    """Solves raw scenario dicts with jaxto (one planner per structure, no hot start) or the CasADi peer."""
+
+    def __init__(self):
+        self.planners = {}
+
+    def jaxto(self, raw):
+        structure, params = scenario.parse(raw)
+        if structure not in self.planners:
+            self.planners[structure] = Planner(structure, params, {"hot_start": False})
+        p = self.planners[structure].solve(params)
+        return {"ok": p.status == "converged", "alpha": p.alpha[-1], "alpha_push": p.alpha[1],
+                "peak": p.peak_force, "duration": p.contact_duration}
+
+    def peer(self, raw, options):
+        r = casadi_peer.build(raw, **options).solve()
+        return {"ok": r["success"], "alpha": r["alpha"]["-1"], "alpha_push": r["alpha"]["1"],
+                "peak": r["peak_force"], "duration": r["contact_duration"]}
+
+
+def measure(solver, name):
+    """Both sweeps of one candidate: {"workspace": [point, ...], "desired_position": [...]}."""
+    _, frame, formulation, engine, options = CANDIDATES[name]
+    base = scenario.read(paper_sweeps.SCENARIO)
+    out = {}
+    for key, points in (("workspace", [(w, 0.8) for w in WORKSPACES]), ("desired_position", [(0.5, y) for y in POSITIONS])):
+        rows = []
+        for w, y in points:
+            raw = copy.deepcopy(base)
+            formulation(raw)
+            frame(raw, w, y)
+            rows.append(solver.jaxto(raw) if engine == "jaxto" else solver.peer(raw, options))
+        out[key] = rows
+    return out
+
+
+def _decreasing(values, rows):
+    a = [r[values] for r in rows if r["ok"]]
+    return len(a) >= 2 and bool(np.all(np.diff(a) < 0))
+
+
+def verdict(m):
+    """The published statements a candidate's sweeps meet, and its errors against 7.72, 2.23, 1.75."""
+    ws, ds = m["workspace"], m["desired_position"]
+    ws_up = ws[::-1]                                # growing workspace
+    both = ws + ds
+    duration = [r["duration"] for r in ds if r["ok"]]
+
+    def err(row, value):
+        return row["alpha"] / value - 1 if row["ok"] else None
+
+    return {"all feasible": all(r["ok"] for r in both),
+            "alpha_-1 falls with w": _decreasing("alpha", ws_up),
+            "alpha_-1 falls with y*": _decreasing("alpha", ds),
+            "alpha_+1 = 20": all(abs(r["alpha_push"] - 20.0) < 1e-3 for r in both if r["ok"]),
+            "peak falls with w": _decreasing("peak", ws_up), "peak falls with y*": _decreasing("peak", ds),
+            "contact within 15 % over y*": len(duration) == len(ds) and max(duration) <= 1.15 * min(duration),
+            "errors": [err(ws[WORKSPACES.index(0.1)], 7.72), err(ws[WORKSPACES.index(0.5)], 2.23),
+                       err(ds[POSITIONS.index(0.4)], 1.75)]}
+
+
+def row(name, m, v):
+    cell = lambda r: f"{r['alpha']:.2f}" if r["ok"] else "inf"  # noqa: E731
+    errors = " / ".join("—" if e is None else f"{e * 100:+.0f} %" for e in v["errors"])
+    held = [k for k, ok in v.items() if k != "errors" and ok]
+    return (f"| {name} | {' / '.join(cell(r) for r in m['workspace'])} | {' / '.join(cell(r) for r in m['desired_position'])} "
+            f"| {errors} | {', '.join(held) or '—'} |")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", nargs="+", choices=list(CANDIDATES), help="measure these candidates only")
+    ap.add_argument("--json", metavar="FILE", help="also write every point as JSON")
+    a = ap.parse_args(argv)
+    solver, results = Solver(), {}
+    print(f"| candidate | α−1 at w = {' / '.join(f'{w:g}' for w in WORKSPACES)} m (y* = 0.8 m) "
+          f"| α−1 at y* = {' / '.join(f'{y:g}' for y in POSITIONS)} m (w = 0.5 m) | error vs 7.72 / 2.23 / 1.75 | holds |")
+    print("|---|---|---|---|---|")
+    print("| the paper | 2.23 / — / — / 7.72 | 2.23 / — / 1.75 | | every statement |")
+    for name in a.only or CANDIDATES:
+        m = measure(solver, name)
+        results[name] = {"what": CANDIDATES[name][0], **m, "verdict": verdict(m)}
+        print(row(name, m, results[name]["verdict"]), flush=True)
+    if a.json:
+        with open(a.json, "w") as fh:
+            json.dump(results, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,64 @@
+"""The paper's halt-push sweeps (jaxto.studies.paper_sweeps, docs/reproduce.md): the paper variant against the
+published behaviour, the canonical formulation's decoupled halt, and the gaps that remain."""
+import numpy as np
+
+from jaxto.planning.planner import Planner
+from jaxto.problem import scenario
+from jaxto.studies import paper_sweeps
+
+
+def _by(table, key):
+    """The table's columns sorted by the swept value: (values, α−1, α+1, peak force, contact duration)."""
+    order = np.argsort(table[key])
+    return [np.asarray(table[k])[order] for k in (key, "alpha_deformation", "alpha_restitution", "peak_force",
+                                                   "contact_duration")]
+
+
+def test_the_paper_variant_follows_both_published_sweeps(paper_sweeps_ci):
+    s = paper_sweeps_ci[0]["paper"]
+    # growing the workspace, or moving the goal from 0.8 back to 0.4 m, lowers α−1 and the peak force
+    for key, sign in (("workspace", 1), ("desired_position", -1)):
+        assert s[key]["status"] == ["converged"] * len(s[key][key])
+        _, a, a_push, peak, _ = _by(s[key], key)
+        assert np.all(sign * np.diff(a) < 0) and np.all(sign * np.diff(peak) < 0), (key, a, peak)
+        assert np.allclose(a_push, 20.0, atol=1e-6)            # α+1 at its upper bound
+
+
+def test_the_paper_variant_magnitudes_against_the_published(paper_sweeps_ci):
+    s = paper_sweeps_ci[0]["paper"]
+    ws, ds = s["workspace"], s["desired_position"]
+    assert ws["workspace"][0] == 0.5 and ds["desired_position"][0] == 0.8 and ds["desired_position"][-1] == 0.4
+    # within 25 % of the paper's 2.23 (w = 0.5 m, y* = 0.8 m) and 1.75 (y* = 0.4 m), both below it
+    assert 0.75 * 2.23 <= ws["alpha_deformation"][0] < 2.23
+    assert 0.75 * 1.75 <= ds["alpha_deformation"][-1] < 1.75
+    # the gap: the contact lengthens with the push back (the paper: a similar duration)
+    _, _, _, _, duration = _by(ds, "desired_position")
+    assert np.all(np.diff(duration) < 0) and duration[0] > 2 * duration[-1]
+
+
+def test_the_paper_s_narrowest_workspace_is_out_of_reach_of_a_20_newton_halt():
+    """The paper's 7.72 at w = 0.1 m: halting 20 kg from 0.4 m/s within 0.1 m takes more than the cd-DS
+    rising from zero to 20 N can give (the gap in docs/reproduce.md)."""
+    structure, params = scenario.load(paper_sweeps.SCENARIO)
+    plan = Planner(structure, params, {"hot_start": False}).solve(paper_sweeps.task(params, 0.1, 0.8))
+    assert plan.status == "infeasible"
+
+
+def test_the_canonical_formulation_halts_whatever_the_goal(paper_sweeps_ci):
+    s = paper_sweeps_ci[0]["canonical"]
+    _, a, a_push, _, _ = _by(s["workspace"], "workspace")
+    assert np.all(np.diff(a) < 0) and np.allclose(a_push, 20.0, atol=1e-6)
+    # the halt is bounded by the workspace only: α−1 does not move with y*
+    _, a, _, peak, _ = _by(s["desired_position"], "desired_position")
+    assert np.ptp(a) < 1e-3 and np.allclose(peak, 20.0, atol=0.01)     # the peak is the push's desired 20 N
+
+
+def test_the_variants_differ_only_in_what_the_paper_variant_sets():
+    structure, params = scenario.load(paper_sweeps.SCENARIO)
+    _, push = scenario.load("halt_push")
+    canonical = paper_sweeps.variant(params, "canonical")
+    for key in paper_sweeps.CANONICAL:
+        np.testing.assert_array_equal(scenario.get_path(canonical, key), scenario.get_path(push, key))
+    assert structure == scenario.load("halt_push")[0]          # one compiled planner serves both
+    p = paper_sweeps.task(params, 0.3, 0.6)
+    assert float(p["robot"]["workspace_lo"][1]) == 0.7 and float(p["goal"]["position"][1]) == 0.6
