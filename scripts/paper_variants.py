@@ -15,8 +15,9 @@ the default first guess, and is scored on those statements:
   f_d = 20 N in both stages or a 6 N push (`halt_push_paper` is w_T = 1 with the 6 N push), the
   window of w_T around it, and a force cost 100× the default;
 - transcriptions jaxto does not offer, in the CasADi peer (scripts/casadi_peer.py, IPOPT): the
-  desired force of each stage a decision variable within [1, 200] N at 0.03 per N, and the goal
-  imposed at the end of the halting stage; the peer also re-solves `halt_push_paper`.
+  desired force of each stage a decision variable within [1, 200] N at 0.03 per N (also with the
+  object starting at 0.2 m, so that it reaches the narrowest boxes in time), and the goal imposed
+  at the end of the halting stage; the peer also re-solves `halt_push_paper`.
 
     python scripts/paper_variants.py [--only NAME ...] [--json FILE]
 
@@ -57,6 +58,13 @@ def far_end(raw, w, y):
     _axis_set(raw, "robot", "workspace_hi", 1.0)
     _axis_set(raw, "initial", "ee_position", 0.95)
     _axis_set(raw, "goal", "position", y)
+
+
+def far_end_nearer(raw, w, y):
+    """far_end with the object starting 0.2 m along the motion: it reaches the narrowest boxes within the
+    free phase's 2 s (10 segments of at most 0.2 s), which it does not from the origin."""
+    far_end(raw, w, y)
+    _axis_set(raw, "initial", "position", 0.2)
 
 
 def box_centre(raw, w, y):
@@ -101,6 +109,8 @@ CANDIDATES = {
     "force cost": ("far end + w_f = 1e-2", far_end, costs(force=1e-2), "jaxto", {}),
     "free f_d": ("far end, f_d per stage in [1, 200] N at 0.03/N (peer)", far_end, canonical, "peer",
                  {"desired": (1.0, 200.0, 0.03)}),
+    "free f_d, from 0.2 m": ("as free f_d, the object starting at y = 0.2 m (peer)", far_end_nearer, canonical, "peer",
+                             {"desired": (1.0, 200.0, 0.03)}),
     "goal at halt": ("far end, y_N = y* at the end of the halting stage (peer)", far_end, canonical, "peer",
                      {"goal_stage": -1}),
     "peer check": ("halt_push_paper in the peer", far_end, _as_is, "peer", {}),
@@ -144,8 +154,9 @@ def measure(solver, name):
 
 
 def _decreasing(values, rows):
-    a = [r[values] for r in rows if r["ok"]]
-    return len(a) >= 2 and bool(np.all(np.diff(a) < 0))
+    """Every converged point below the one before by more than 0.1 %, and at least two of them."""
+    a = np.array([r[values] for r in rows if r["ok"]])
+    return len(a) >= 2 and bool(np.all(np.diff(a) < -1e-3 * np.abs(a[:-1])))
 
 
 def verdict(m):
