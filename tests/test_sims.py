@@ -135,3 +135,21 @@ def test_sims_never_imports_jaxto_or_solvers():
             names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
                 [node.module or ""] if isinstance(node, ast.ImportFrom) and node.level == 0 else []
             assert not any(n.split(".")[0] in ("jaxto", "solvers") for n in names), path
+
+
+def test_the_paper_contact_model_is_stated_once_and_only_where_asked(halt):
+    import sims.contact as contact
+    _, params, _ = halt
+    # the model reproduces the numbers it was stated from, and a scene asks for it by name only
+    assert abs(contact.impact_peak(contact.PAPER_STIFFNESS, contact.PAPER_SPEED, *contact.PAPER_MASSES)
+               - contact.PAPER_PEAK) < 1e-9
+    assert 1.4e5 < contact.PAPER_STIFFNESS < 1.6e5
+    rigid, paper = scenes.scene(params), scenes.scene(params, contact="paper")
+    assert rigid.solref == contact.RIGID_SOLREF == (0.002, 1.0)
+    tau = 0.9 / (0.95 * (contact.PAPER_STIFFNESS / contact.reduced_mass(20.0, 2.0)) ** 0.5)
+    assert paper.solref == pytest.approx((tau, 1.0)) and 3.2e-3 < tau < 3.4e-3
+    assert f'solref="{paper.solref[0]} 1.0"' in paper.xml()
+    # the stiffness is the contact's: a heavier object (a larger reduced mass) needs a longer time constant for it
+    assert contact.solref("paper", 40.0, 2.0)[0] > tau
+    with pytest.raises(ValueError, match="contact"):
+        contact.solref("bullet", 20.0, 2.0)

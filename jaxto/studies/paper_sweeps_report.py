@@ -9,6 +9,8 @@ from jaxto import figures
 
 SWEEPS = (("workspace", "workspace limit w [m] (y* = 0.8 m)"), ("desired_position", "desired position y* [m] (w = 0.5 m)"))
 LABELS = {"canonical": "canonical formulation", "paper": "paper variant"}
+CSV_COLUMNS = ("variant", "sweep", "value", "published_alpha_deformation", "alpha_deformation", "alpha_restitution",
+               "peak_force", "contact_duration", "status")
 
 
 def _alpha(table):
@@ -39,18 +41,16 @@ def figure(out, summary, curves):
         b.set(xlabel="time from first contact [s]", ylabel="planned n·f [N] (paper variant)")
         b.grid(alpha=0.3), b.legend(fontsize=8)
     figures.save(fig, os.path.join(out, "paper_sweeps.png"))
-    rows = [(name, key, t) for name in summary for key, _ in SWEEPS for t in [summary[name][key]]]
-    cols = {"variant": [], "sweep": [], "value": [], "published_alpha_deformation": [], "alpha_deformation": [],
-            "alpha_restitution": [], "peak_force": [], "contact_duration": [], "status": []}
-    for name, key, t in rows:
-        for i, v in enumerate(t[key]):
-            pub = t["published_alpha_deformation"][i]
-            for k, x in (("variant", name), ("sweep", key), ("value", v), ("published_alpha_deformation", "" if pub is None else pub),
-                         ("alpha_deformation", round(t["alpha_deformation"][i], 4)),
-                         ("alpha_restitution", round(t["alpha_restitution"][i], 4)),
-                         ("peak_force", round(t["peak_force"][i], 3)), ("contact_duration", round(t["contact_duration"][i], 4)),
-                         ("status", t["status"][i])):
-                cols[k].append(x)
+    cols = {k: [] for k in CSV_COLUMNS}
+    for name in summary:
+        for key, _ in SWEEPS:
+            t = summary[name][key]
+            for i, v in enumerate(t[key]):
+                pub = t["published_alpha_deformation"][i]
+                row = {"variant": name, "sweep": key, "value": v, "published_alpha_deformation": "" if pub is None else pub,
+                       **{k: round(t[k][i], 4) for k in CSV_COLUMNS[4:-1]}, "status": t["status"][i]}
+                for k in CSV_COLUMNS:
+                    cols[k].append(row[k])
     figures.write_csv(os.path.join(out, "paper_sweeps.csv"), cols)
 
 
