@@ -15,6 +15,7 @@ import sys
 from jaxto.cli.display import GL_FIX
 from jaxto.cli.exit_codes import EXIT_BAD_INPUT, EXIT_NOT_CONVERGED, EXIT_OK
 from jaxto.problem.scenario import ScenarioError
+from sims.robots import NAMES
 
 HELP = "render a plan played in MuJoCo: keyframe strip (PNG) and real-time video (MP4 or GIF)"
 EXTRA = 'the render extra is not installed: pip install ".[render]" (imageio, imageio-ffmpeg)'
@@ -23,7 +24,7 @@ EXTRA = 'the render extra is not installed: pip install ".[render]" (imageio, im
 def replay_arguments(p):
     """The flags that choose the replay (shared with `jaxto view`)."""
     p.add_argument("scenario", metavar="FILE_OR_NAME")
-    p.add_argument("--robot", choices=("point", "floating", "arm"), default="point",
+    p.add_argument("--robot", choices=NAMES, default="point",
                    help="point (alias floating): the end-effector body on slide joints; arm: the 7-joint LWR arm")
     p.add_argument("--method", choices=("aware", "agnostic", "compliance"), default="aware",
                    help="the impact-aware plan, the impact-agnostic plan, or compliance-only (K = 10 N/m, no plan)")
