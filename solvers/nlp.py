@@ -80,7 +80,7 @@ class Kernels:
         same problem (no detection; params, x_scale, x_ref, seed unused)."""
         self.f, self.ce, self.ci = objective, eq or _empty, ineq or _empty
         self.n = n
-        # the dense Jacobians at (z, params, s): pattern detection and the scaling's reference rows
+        # the dense Jacobians at (z, params, s): pattern detection and the two-sided pairs (`mirrors`)
         self._jac = jax.jit(self._jac_dense)
         if state is None:
             state = self._detect(params, jnp.asarray(x_scale, dtype=jnp.float64), jnp.asarray(x_ref), seed)

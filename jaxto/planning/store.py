@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 FORMAT = 1
-_SOURCES = ("jaxto/problem", "jaxto/planning/builds.py", "solvers", "sims/friction.py")
+_SOURCES = ("jaxto/problem", "jaxto/planning", "solvers", "sims/friction.py")   # what is traced
 _folder: Path | None = None
 _environment: str | None = None
 
