@@ -153,7 +153,8 @@ def executable(payload: bytes, args, out_tree=None):
     argument shapes or types differ from those."""
     import jax
     from jax.experimental import serialize_executable
-    _initialize_lapack()
+    if b"custom-call" in payload or b"lapack" in payload:   # its HLO is in the payload: initialise where it calls out
+        _initialize_lapack()
     out_tree = jax.tree_util.tree_structure(0) if out_tree is None else out_tree
     compiled = serialize_executable.deserialize_and_load(
         payload, jax.tree_util.tree_structure((tuple(args), {})), out_tree)
