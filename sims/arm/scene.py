@@ -17,8 +17,7 @@ robot with one name (sims.robots):
     trace = sims.rollout(sc, "c", playback)(controller.stack(refs), Q0, V0)   # or "mjx" (sims.engines)
     sims.metrics.evaluate(trace, sc.timestep, n, sc.half_size, lo, hi)       # unchanged
 
-Fields common with sims.point.scene.Scene (dim, object_mass, half_size, ee_mass, tip_radius,
-timestep, solref, rolling_friction) mean what they mean there; ee_mass is only the apparent mass
+Its fields are the point scene's (sims.scene_fields); ee_mass is only the apparent mass
 that sets the free-motion damping b_free = 2√(m K_free). Its engines: MuJoCo's C engine by default
 (sims.arm.c_engine, ArmCStepper; the arm's MJX step compiles and runs slowly on a CPU) and MJX
 (sims.arm.mjx_engine, ArmMjxStepper).
@@ -37,6 +36,7 @@ from sims.arm import c_engine, ik, lwr, mjx_engine
 from sims.arm.controller import CONTROL_PERIOD, arm_reference
 from sims.arm.stepping import ArmCStepper, ArmMjxStepper
 from sims.engines import Engine
+from sims.scene_fields import SceneFields
 
 
 def _cylinder(mass, length, radius=0.06):
@@ -45,21 +45,14 @@ def _cylinder(mass, length, radius=0.06):
 
 
 @dataclasses.dataclass(frozen=True)
-class ArmScene:
+class ArmScene(SceneFields):
     """The arm's scene (its fields in SI units); the sims.robots name "arm"."""
     robot: ClassVar[str] = "arm"          # the robot's name in study summaries
     dimensions: ClassVar[tuple] = (3,)     # the values `dim` may take
     engines: ClassVar[dict] = {"c": Engine(c_engine.make_rollout, ArmCStepper, c_engine.run_one),
                                "mjx": Engine(mjx_engine.make_rollout, ArmMjxStepper)}
 
-    dim: int = 3
-    object_mass: float = 20.0
-    half_size: float = 0.1
-    ee_mass: float = 3.0
-    tip_radius: float = 0.01
-    timestep: float = 5e-4
-    solref: tuple = (0.002, 1.0)
-    rolling_friction: float = 0.0   # μ_r of the object on the table (sims.friction, applied by the rollouts)
+    ee_mass: float = 3.0            # the apparent mass that sets the free-motion damping (the module docstring)
 
     def __post_init__(self):
         if self.dim not in self.dimensions:

@@ -23,26 +23,18 @@ import numpy as np
 from sims.engines import Engine
 from sims.point import c_engine, mjx_engine
 from sims.point.stepping import CStepper, MjxStepper
+from sims.scene_fields import SceneFields
 
 AXES = ("x", "y", "z")
 
 
 @dataclasses.dataclass(frozen=True)
-class Scene:
+class Scene(SceneFields):
     """The point end-effector's scene (its fields in SI units); the sims.robots name "point" (alias "floating")."""
     robot: ClassVar[str] = "point"         # the robot's name in study summaries (sims.robots)
     dimensions: ClassVar[tuple] = (1, 2, 3)  # the values `dim` may take
     engines: ClassVar[dict] = {"mjx": Engine(mjx_engine.make_rollout, MjxStepper),
                                "c": Engine(c_engine.make_rollout, CStepper, c_engine.run_one)}
-
-    dim: int = 3
-    object_mass: float = 20.0
-    half_size: float = 0.1
-    ee_mass: float = 2.0
-    tip_radius: float = 0.01
-    timestep: float = 5e-4
-    solref: tuple = (0.002, 1.0)
-    rolling_friction: float = 0.0   # μ_r of the object on the table (sims.friction, applied by the rollouts)
 
     def xml(self) -> str:
         def joints(prefix):
