@@ -141,8 +141,39 @@ def test_render_bad_value_exits_2_naming_it(argv, flag, capsys):
     assert flag in capsys.readouterr().err
 
 
-def test_a_rotating_object_is_refused_naming_its_model(capsys):
-    assert cli.main(["render", "halt_offcentre"]) == 2
+@pytest.fixture(scope="module")
+def turning():
+    from jaxto.planning.planner import Planner
+    planner, params = Planner.from_scenario("halt_offcentre")
+    plan = planner.solve(params)
+    return plan, render.play(plan, params, hold=0.3)
+
+
+def test_a_rotating_object_turns_as_planned_in_its_render(turning):
+    plan, rp = turning
+    assert plan.status == "converged" and rp.scene.shape == "box"
+    t = rp.time
+    end = int(np.searchsorted(t, plan.time[-1]))
+    assert abs(plan.traj["th"][-1, 2]) > 0.1                           # the plan turns the box
+    assert abs(rp.qpos[end, 2] - plan.traj["th"][-1, 2]) < 0.01        # and so does the replay, as planned
+    contact = (t > plan.contact_start + 0.02) & (t <= plan.time[-1])
+    assert np.max(rp.gap[contact]) < 1e-3                              # MuJoCo's distance: contact kept
+    assert abs(rp.trace.force.max() - rp.planned_force.max()) < 0.1 * rp.planned_force.max()
+    labels = [label for _, label in render.keyframes(rp)]
+    assert any("first contact" in x for x in labels) and any("peak force" in x for x in labels)
+    r = render.Renderer(rp, W, H)
+    try:
+        obj = r.stage.model.geom("obj").id
+        x = [np.nonzero(r.frames.segmentation(rp.qpos[k]) == obj)[1] for k in (0, end)]
+    finally:
+        r.close()
+    assert min(len(a) for a in x) > 100                                # in view, painted by its own name
+    assert x[1].mean() - x[0].mean() > 10                              # carried along the motion (left to right)
+
+
+@pytest.mark.parametrize("argv", [["--method", "agnostic"], ["--robot", "arm"]])
+def test_a_rotating_object_renders_the_aware_plan_on_the_point_robot_only(argv, capsys):
+    assert cli.main(["render", "halt_offcentre", *argv]) == 2
     assert 'object.model = "rigid"' in capsys.readouterr().err
 
 

@@ -22,6 +22,7 @@ from jaxto.problem import scenario
 from jaxto.studies import baselines, scenes
 from sims import engines, metrics, render
 from sims.controller import CONTACT_FORCE
+from sims.rigid.scene import run_c as run_rigid
 from sims.trace import Trace
 
 METHODS = ("aware", "agnostic", "compliance")
@@ -29,13 +30,16 @@ BOX, TIP = (0.9, 0.5, 0.12, 1.0), (0.25, 0.3, 0.4, 1.0)
 WORKSPACE, TABLE, FORCE = (0.2, 0.5, 0.95, 0.15), (0.55, 0.55, 0.5, 1.0), (0.85, 0.1, 0.1, 1.0)
 ROD_LENGTH, ROD_RADIUS = 0.15, 0.02          # m: the point end-effector drawn as a rod behind its tip
 ARROW_PER_NEWTON, ARROW_MAX = 0.01, 0.4       # m/N and m: the force arrow over the contact
+OBJECT_GEOMS = (("box", BOX), ("obj", BOX), ("tip", TIP))   # painted where the scene has them (obj: sims.rigid)
 APART = 0.01                                  # m: a tip–face gap that shows in a frame
 
 
 class Replay(NamedTuple):
     """One rollout to render: the scene, its Trace (T rows, row k at time (k+1)·timestep), the joint
     positions qpos (T, nq), the planned normal force (T,) [N] (zeros for compliance-only), the contact
-    normal n (3,), the workspace (lo, hi) [m], the method and the plan's status ("" for compliance)."""
+    normal n (3,) (a rotating object's: (T, 3), per row), the workspace (lo, hi) [m], the method, the plan's
+    status ("" for compliance) and, where the scene gives it exactly, the tip–object distance gap (T,) [m]
+    (None: from the Trace along n, sims.metrics.gap)."""
     scene: object
     trace: Trace
     qpos: np.ndarray
@@ -44,6 +48,7 @@ class Replay(NamedTuple):
     workspace: tuple
     method: str
     status: str
+    gap: np.ndarray | None = None
 
     @property
     def time(self) -> np.ndarray:
@@ -53,12 +58,6 @@ class Replay(NamedTuple):
 def available() -> bool:
     """Whether the render extra (imageio) is importable."""
     return importlib.util.find_spec("imageio") is not None
-
-
-def _translating(structure):
-    if structure.body is not None:
-        raise scenario.ScenarioError('render: the rotating object (object.model = "rigid") is not rendered; '
-                                     "its replay is jaxto.studies.scenes.rigid_replay")
 
 
 def replay(source, robot="point", method="aware", speed=None, hold=1.0) -> Replay:
@@ -71,7 +70,8 @@ def replay(source, robot="point", method="aware", speed=None, hold=1.0) -> Repla
         raise scenario.ScenarioError(f"--method: one of {METHODS} (got {method!r})")
     if speed is not None and not (np.isfinite(speed) and speed > 0):
         raise scenario.ScenarioError(f"--speed: must be a positive number of m/s (got {speed})")
-    _translating(scenario.load(source)[0])
+    if scenario.load(source)[0].body is not None:
+        _rotating(robot, method)
     if method == "agnostic":
         structure, params = baselines.agnostic_task(source)
         planner = Planner(structure, params)
@@ -87,9 +87,12 @@ def play(plan, params, robot="point", method="aware", hold=1.0) -> Replay:
     """Play the plan of the task `params` in MuJoCo's C engine for its duration and `hold` seconds more.
 
     method "compliance": instead of the plan, wait at c0 with K = baselines.COMPLIANCE_STIFFNESS (the
-    plan gives the scene and the duration). A rotating object's plan (object.model = "rigid") raises
-    ScenarioError: its scene (sims.rigid) is not rendered."""
-    _translating(plan.structure)
+    plan gives the scene and the duration). A rotating object's plan (object.model = "rigid") plays in its
+    own scene (sims.rigid.scene: the object turning on x, y slides and a z hinge, the point robot's tip),
+    impact-aware only."""
+    if plan.structure.body is not None:
+        _rotating(robot, method)
+        return _play_rigid(plan, params, hold)
     sc = scenes.scene(params, robot)
     steps = scenes.steps_for([plan], sc, hold)
     if method == "compliance":
@@ -100,6 +103,26 @@ def play(plan, params, robot="point", method="aware", hold=1.0) -> Replay:
         planned = np.asarray(ref.fn, np.float64)
     tr, qpos = engines.replay(sc, ref, *scenes.initial_state(sc, params))
     return Replay(sc, tr, qpos, planned, np.asarray(plan.normal), scenes.workspace(params), method, status)
+
+
+def _rotating(robot, method):
+    if robot != "point" or method != "aware":
+        raise scenario.ScenarioError(f'render: the rotating object (object.model = "rigid") is rendered with '
+                                     f'--robot point --method aware (got --robot {robot} --method {method})')
+
+
+def _play_rigid(plan, params, hold) -> Replay:
+    """The rigid plan played in MuJoCo's C engine (sims.rigid.scene.run_c), as a Replay: the object's (x, y, 0),
+    the tip's surface point c = tip centre + r n(t), the measured and planned normal force, MuJoCo's gaps."""
+    sc, ref, q0, v0 = scenes.rigid_setup(plan, params, hold)
+    rec = {}
+    gap = run_rigid(sc, ref, q0, v0, rec)[2]
+    flat = lambda a: np.pad(a, ((0, 0), (0, 1)))                           # noqa: E731 (x, y) → (x, y, 0)
+    n = flat(ref[4])
+    trace = Trace(flat(rec["qpos"][:, :2]), flat(rec["qvel"][:, :2]), flat(rec["qpos"][:, 3:]) + sc.tip_radius * n,
+                  flat(rec["qvel"][:, 3:]), rec["force"])
+    planned = np.sum(ref[3] * ref[4], axis=1)
+    return Replay(sc, trace, rec["qpos"], planned, n, scenes.workspace(params), "aware", plan.status, gap)
 
 
 PRIORITY = ("first contact", "peak force", "halted", "apart", "end", "start", "approach", "")
@@ -132,7 +155,7 @@ def keyframes(rp: Replay, count=7) -> list:
         mark(kc // 2, "approach")
         mark(kc, "first contact")
         mark(kp, "peak force")
-        gap = metrics.gap(rp.trace, rp.normal, rp.scene.half_size)
+        gap = metrics.gap(rp.trace, rp.normal, rp.scene.half_size) if rp.gap is None else rp.gap
         apart = np.flatnonzero(gap[kp:] > APART)
         moving = np.flatnonzero(np.linalg.norm(rp.trace.yd[kc:], axis=-1) >= metrics.HALT_SPEED)
         halt = kc + (int(moving[-1]) + 1 if len(moving) else 0)
@@ -158,11 +181,13 @@ class Stage:
     a camera from the side of the motion that frames the whole replay."""
 
     def __init__(self, rp: Replay):
-        self.rp, self.model = rp, render.staged(rp.scene.xml(), {"box": BOX, "tip": TIP})
+        xml = rp.scene.xml()
+        self.rp, self.model = rp, render.staged(xml, {g: c for g, c in OBJECT_GEOMS if f'name="{g}"' in xml})
         lo, hi = (np.asarray(a, float) for a in rp.workspace)
         self.rod = rp.scene.robot != "arm"
         rows = slice(None, None, max(1, len(rp.qpos) // 50))
-        every, back = rp.qpos[rows], rp.trace.c[rows] - (rp.scene.tip_radius + ROD_LENGTH * self.rod) * rp.normal
+        n = self._normal(rows)
+        every, back = rp.qpos[rows], rp.trace.c[rows] - (rp.scene.tip_radius + ROD_LENGTH * self.rod) * n
         self._framed = every, (lo, hi, *back)
         floor = float(rp.trace.y[0, 2]) - rp.scene.half_size - 1e-3
         span_lo, span_hi = render.extent(self.model, every)
@@ -172,11 +197,17 @@ class Stage:
 
     def camera(self, aspect=4 / 3) -> render.Camera:
         """The camera for frames of `aspect` (width / height)."""
-        return render.fit_camera(self.model, self._framed[0], -self.rp.normal, self._framed[1], aspect)
+        n = self._normal(slice(None))
+        return render.fit_camera(self.model, self._framed[0], -(n.mean(0) if n.ndim == 2 else n), self._framed[1], aspect)
+
+    def _normal(self, k):
+        """The contact normal at row(s) k (a rotating object's turns with it)."""
+        n = np.asarray(self.rp.normal, float)
+        return n[k] if n.ndim == 2 else n
 
     def decor_at(self, k) -> list:
         """Row k's decor: the point end-effector's rod behind its tip, the measured force's arrow over the contact."""
-        rp, n = self.rp, self.rp.normal
+        rp, n = self.rp, self._normal(k)
         c, r, out = rp.trace.c[k], rp.scene.tip_radius, []
         if self.rod:
             out.append(render.Decor("capsule", c - r * n, c - (r + ROD_LENGTH) * n, TIP, ROD_RADIUS))

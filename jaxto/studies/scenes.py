@@ -138,8 +138,9 @@ def rigid_scene(plan, params) -> sims.rigid.scene.RigidScene:
                                        half_size=float(obj["half_size"]), outline=outline, friction=physics.MU_CONTACT)
 
 
-def rigid_replay(plan, params, engine, hold=0.2):
-    """(scene, (q, q̇, gap)): the replay of a converged planar-yaw rigid plan in `engine` (sims.rigid.scene.REPLAYS)."""
+def rigid_setup(plan, params, hold=0.2):
+    """(scene, reference, qpos0, qvel0) of a converged planar-yaw rigid plan, played for its duration and `hold` s
+    more (sims.rigid.scene: `reference`'s arrays, `initial_state`)."""
     sc = rigid_scene(plan, params)
     tr = plan.traj
     steps = int((plan.time[-1] + hold) / sc.timestep)
@@ -147,4 +148,10 @@ def rigid_replay(plan, params, engine, hold=0.2):
                                      sc.timestep, steps)
     q0, v0 = sims.rigid.scene.initial_state(tr["y"][0, :2], tr["yd"][0, :2], tr["th"][0, -1], tr["om"][0, -1],
                                             tr["c"][0, :2], plan.normals[0, :2], sc.tip_radius)
+    return sc, ref, q0, v0
+
+
+def rigid_replay(plan, params, engine, hold=0.2):
+    """(scene, (q, q̇, gap)): the replay of a converged planar-yaw rigid plan in `engine` (sims.rigid.scene.REPLAYS)."""
+    sc, ref, q0, v0 = rigid_setup(plan, params, hold)
     return sc, sims.rigid.scene.replay(sc, engine, ref, q0, v0)

@@ -14,6 +14,7 @@ the same model in MJX (`replay` picks one by its sims.engines name).
 from __future__ import annotations
 
 import dataclasses
+from typing import ClassVar
 
 import mujoco
 import numpy as np
@@ -23,6 +24,8 @@ from sims.controller import hermite
 
 @dataclasses.dataclass(frozen=True)
 class RigidScene:
+    """The rotating object's scene (its fields in SI units); the end-effector is the point robot's tip on x, y."""
+    robot: ClassVar[str] = "point"      # the robot's name in study summaries (sims.robots)
     shape: str = "box"                  # "box" | "sphere" | "spline"
     object_mass: float = 20.0
     inertia: float = 0.1333             # J about z
@@ -97,17 +100,26 @@ def initial_state(y0, yd0, th0, om0, c0, n0, r):
     return qpos, np.concatenate([yd0, [om0], [0.0, 0.0]])
 
 
-def run_c(scene: RigidScene, ref, qpos0, qvel0):
-    """One rollout in MuJoCo's C engine: per step the object's (x, y, θ), its velocities and the tip–object gap."""
+def run_c(scene: RigidScene, ref, qpos0, qvel0, record=None):
+    """One rollout in MuJoCo's C engine: per step the object's (x, y, θ), its velocities and the tip–object gap.
+
+    record: a dict that receives, per step, "qpos" and "qvel" (T, 5) (the object's x, y, θ, then the tip's
+    x, y) and "force" (T,), the contact's normal force on the object [N] (MuJoCo's contact solution)."""
     m = scene.model()
     d = mujoco.MjData(m)
     d.qpos[:], d.qvel[:] = qpos0, qvel0
     steps = len(ref[0])
-    qpos, qvel = np.zeros((steps, 5)), np.zeros((steps, 5))
+    qpos, qvel, force = np.zeros((steps, 5)), np.zeros((steps, 5)), np.zeros(steps)
+    wrench = np.zeros(6)
     for k in range(steps):
         d.ctrl[:] = actuation([a[k] for a in ref], d.qpos[3:], d.qvel[3:], scene.ee_mass, scene.tip_radius)
         mujoco.mj_step(m, d)
         qpos[k], qvel[k] = d.qpos, d.qvel
+        for i in range(d.ncon):              # the pair's contacts (a mesh may give several): the normal components
+            mujoco.mj_contactForce(m, d, i, wrench)
+            force[k] += wrench[0]
+    if record is not None:
+        record.update(qpos=qpos, qvel=qvel, force=force)
     return qpos[:, :3], qvel[:, :3], gaps(scene, qpos)
 
 
