@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from solvers import sparsity
 from solvers.coloring import HessianColoring, JacobianColoring
 
 
@@ -99,11 +100,23 @@ class Kernels:
         self.derivatives_flat = jax.jit(self._derivatives_concatenated)
 
     def _detect(self, params, s, x_ref, seed):
+        """The patterns: read off the functions' jaxpr (`solvers.sparsity`, nothing compiled), or where that
+        has no rule, the nonzeros of dense derivatives at three random points around x_ref."""
         n = self.n
-        z_ref = x_ref / s
         m_eq = int(jax.eval_shape(self.ce, x_ref, params).shape[0])
         m_in = int(jax.eval_shape(self.ci, x_ref, params).shape[0])
-        rng = np.random.default_rng(seed)
+        try:
+            (_, je_mask, ji_mask), h_mask = sparsity.patterns(
+                lambda z, p, sc: (self.fs(z, p, sc), self.ces(z, p, sc), self.cis(z, p, sc)), n, x_ref / s, params, s)
+        except sparsity.Unsupported:
+            je_mask, ji_mask, h_mask = self._sampled(params, s, x_ref / s, m_eq, m_in, seed)
+        h_mask = np.triu(h_mask | h_mask.T | np.eye(n, dtype=bool))
+        (je_rows, je_cols), (ji_rows, ji_cols), (h_rows, h_cols) = map(np.nonzero, (je_mask, ji_mask, h_mask))
+        return dict(m_eq=m_eq, m_in=m_in, je_rows=je_rows, je_cols=je_cols, ji_rows=ji_rows, ji_cols=ji_cols,
+                    h_rows=h_rows, h_cols=h_cols)
+
+    def _sampled(self, params, s, z_ref, m_eq, m_in, seed):
+        n, rng = self.n, np.random.default_rng(seed)
 
         def rand_z(r):
             return z_ref + jnp.asarray(r.uniform(0.5, 1.5, n) * np.where(r.random(n) < 0.5, -1, 1))
@@ -113,10 +126,7 @@ class Kernels:
         ji_mask = _detect(lambda r: self._jac(rand_z(r), params, s)[1], 3, rng)
         h_mask = _detect(lambda r: hess(rand_z(r), jnp.asarray(r.standard_normal(m_eq)),
                                         jnp.asarray(r.standard_normal(m_in))), 3, rng)
-        h_mask = np.triu(h_mask | h_mask.T | np.eye(n, dtype=bool))
-        (je_rows, je_cols), (ji_rows, ji_cols), (h_rows, h_cols) = map(np.nonzero, (je_mask, ji_mask, h_mask))
-        return dict(m_eq=m_eq, m_in=m_in, je_rows=je_rows, je_cols=je_cols, ji_rows=ji_rows, ji_cols=ji_cols,
-                    h_rows=h_rows, h_cols=h_cols)
+        return je_mask, ji_mask, h_mask
 
     def state(self) -> dict:
         """The patterns and colourings as NumPy arrays (for `Kernels(..., state=...)`)."""
@@ -189,10 +199,15 @@ class Kernels:
 
     def mirrors(self, params, s, seed=0) -> np.ndarray:
         """For each inequality row the row whose gradient is its negative everywhere (the other half
-        of a two-sided bound), else -1: compared at two random points z (x = s ⊙ z), of size m_in."""
+        of a two-sided bound), else -1: compared at two random points z (x = s ⊙ z), of size m_in
+        (the Jacobian at its pattern, from the compiled `derivatives_flat`)."""
         rng = np.random.default_rng(seed)
-        key = np.concatenate([np.asarray(self._jac(jnp.asarray(rng.standard_normal(self.n)), params, jnp.asarray(s))[1])
-                              for _ in range(2)], 1)
+        sc = Scaling(np.asarray(s, dtype=np.float64), np.ones(()), np.ones(self.m_eq), np.ones(self.m_in))
+        key = np.zeros((self.m_in, 2 * self.n))
+        for i in range(2):
+            flat = np.asarray(self.derivatives_flat(rng.standard_normal(self.n), np.zeros(self.m_eq),
+                                                    np.zeros(self.m_in), params, sc))
+            key[self.ji.rows, i * self.n + self.ji.cols] = flat[self.flat_slices["ji"]]
         key = np.round(key, 12) + 0.0
         index = {k.tobytes(): i for i, k in enumerate(key)}
         return np.asarray([index.get((0.0 - k).tobytes(), -1) for k in key], dtype=int)
