@@ -13,7 +13,11 @@ time with the reference shifted by the tip's offset from the planned contact poi
 stage starts on the measured contact); "progress" indexes the plan by the object's measured
 progress along n (sampled every SENSING_PERIOD) until contact, then runs at the rate s measured
 then, with K s², B s and forces s²: the exact time-scaling of the plan to the true speed
-(positions unchanged, accelerations and forces ×s²).
+(positions unchanged, accelerations and forces ×s²); "touch" is "trigger" whose reference, if the
+plan's contact time passes with no contact measured, coasts on from the plan's contact row with the
+object's planned deceleration (`coast`) and no force until the touch, and then takes the plan's
+contact stage at its own time, shifted to where the tip is (the tip met the object at its coasting
+speed, not braking with the plan; the object still ends where the plan halts it).
 
 A reference is plain arrays (one row per physics step) so that rollouts can vmap over it;
 `control` takes the array module (numpy for the C engine, jax.numpy for MJX), so both engines
@@ -27,7 +31,7 @@ import numpy as np
 
 CONTACT_FORCE = 0.1   # N: a measured normal force above this counts as contact (latches the stage gains)
 SENSING_PERIOD = 0.01  # s: the object's position is measured at 100 Hz (the paper's sensing rate)
-PLAYBACKS = ("time", "trigger", "progress")
+PLAYBACKS = ("time", "trigger", "progress", "touch")
 
 
 class Reference(NamedTuple):
@@ -42,6 +46,7 @@ class Reference(NamedTuple):
     normal: np.ndarray     # (ν,) contact normal n
     contact_time: np.ndarray = np.float32(0.0)  # () the plan's first contact time ("trigger")
     speed: np.ndarray = np.float32(1.0)         # () the planned object speed along −n ("progress")
+    coast: np.ndarray = np.float32(0.0)         # (ν,) the planned object's acceleration before contact ("touch")
 
 
 class Clock(NamedTuple):
@@ -70,12 +75,33 @@ def sampler(xp, clock: Clock, t, timestep, rows):
     return lambda a: a[i] * (1 - w) + a[i + 1] * w
 
 
-def row_at(xp, ref: Reference, clock: Clock, t, timestep) -> Reference:
-    """The reference row at the clock's plan time (linear between rows), scaled for its rate (rate 1: unscaled)."""
+def contact_row(xp, ref: Reference, timestep):
+    """() the row of the plan's contact time (the nearest)."""
+    return xp.clip(xp.round(ref.contact_time / timestep).astype(int), 0, ref.fn.shape[0] - 1)
+
+
+def coasting(xp, ref: Reference, clock: Clock, t, timestep):
+    """() whether the "touch" playback coasts at t: the plan's contact row passed, no contact measured yet."""
+    return ~clock.latched & (t > contact_row(xp, ref, timestep) * timestep)
+
+
+def row_at(xp, ref: Reference, clock: Clock, t, timestep, coast=False) -> Reference:
+    """The reference row at the clock's plan time (linear between rows), scaled for its rate (rate 1: unscaled).
+
+    coast (the "touch" playback): while `coasting`, the tip's row goes on from the plan's contact row
+    with the planned object's acceleration `ref.coast`, no planned force."""
     at = sampler(xp, clock, t, timestep, ref.fn.shape[0])
     s = clock.rate
-    return ref._replace(c=at(ref.c) + clock.offset, cd=at(ref.cd) * s, cdd=at(ref.cdd) * s**2, fn=at(ref.fn) * s**2,
-                        stiffness=at(ref.stiffness) * s**2, damping=at(ref.damping) * s)
+    row = ref._replace(c=at(ref.c) + clock.offset, cd=at(ref.cd) * s, cdd=at(ref.cdd) * s**2, fn=at(ref.fn) * s**2,
+                       stiffness=at(ref.stiffness) * s**2, damping=at(ref.damping) * s)
+    if not coast:
+        return row
+    late = coasting(xp, ref, clock, t, timestep)
+    i = contact_row(xp, ref, timestep)
+    tau = xp.maximum(t - i * timestep, 0.0)
+    c = ref.c[i] + ref.cd[i] * tau + 0.5 * ref.coast * tau**2
+    return row._replace(c=xp.where(late, c, row.c), cd=xp.where(late, ref.cd[i] + ref.coast * tau, row.cd),
+                        cdd=xp.where(late, ref.coast + 0.0 * row.cdd, row.cdd), fn=xp.where(late, 0.0, row.fn))
 
 
 def sense(xp, playback, ref: Reference, clock: Clock, k, timestep, progress) -> Clock:
@@ -89,11 +115,16 @@ def sense(xp, playback, ref: Reference, clock: Clock, k, timestep, progress) -> 
 
 
 def latch(xp, playback, ref: Reference, clock: Clock, t, c, force, timestep) -> Clock:
-    """After a step ending at t: on the first measured contact fix the clock ("trigger": jump to the planned contact, shifted)."""
+    """After a step ending at t: on the first measured contact fix the clock ("trigger": jump to the planned contact,
+    shifted; "touch": so if the touch is early, else the plan's own time, shifted to the coasting tip)."""
     new = ~clock.latched & (force > CONTACT_FORCE)
-    if playback == "trigger":
+    if playback in ("trigger", "touch"):
+        i = contact_row(xp, ref, timestep)
         tau0 = ref.contact_time
-        i = xp.clip(xp.round(tau0 / timestep).astype(int), 0, ref.fn.shape[0] - 1)
+        if playback == "touch":
+            late = t > i * timestep
+            tau0 = xp.where(late, t, tau0)
+            i = xp.where(late, xp.clip(xp.round(t / timestep).astype(int), 0, ref.fn.shape[0] - 1), i)
         offset = xp.where(new, c - ref.c[i], clock.offset)
     else:
         tau0, offset = clock.rate * t, clock.offset
@@ -162,7 +193,8 @@ def compliance(c0, stiffness, mass, normal, steps) -> Reference:
 
 def _reference(c, cd, cdd, fn, k, b, k_free, b_free, normal) -> Reference:
     f32 = lambda a: np.asarray(a, np.float32)  # noqa: E731
-    return Reference(f32(c), f32(cd), f32(cdd), f32(fn), f32(k), f32(b), f32(k_free), f32(b_free), f32(normal))
+    return Reference(f32(c), f32(cd), f32(cdd), f32(fn), f32(k), f32(b), f32(k_free), f32(b_free), f32(normal),
+                     coast=np.zeros(len(normal), np.float32))
 
 
 def stack(refs) -> Reference:

@@ -29,7 +29,7 @@ BATCHED = ("mjx",)      # the engines that play a whole batch in one call (the o
 class Engine(NamedTuple):
     """How one engine plays one scene type."""
     rollout: Callable   # (scene, playback, batch) → the batched rollout function of `rollout` below
-    stepper: Callable   # (scene, qpos0 (B, nq), qvel0 (B, nv), segment) → a stepper (`stepper` below)
+    stepper: Callable   # (scene, qpos0 (B, nq), qvel0 (B, nv), segment, playback, [latch]) → a stepper (`stepper` below)
     run_one: Callable | None = None   # (scene, reference, qpos0, qvel0, playback, record) → Trace: one rollout
                                       # that records its joint positions (`replay` below); None: the engine can't
 
@@ -56,14 +56,17 @@ def rollout(scene, engine, playback="time", batch=None) -> Callable:
     return engine_of(scene, engine).rollout(scene, playback, batch)
 
 
-def stepper(scene, engine, qpos0, qvel0, segment):
+def stepper(scene, engine, qpos0, qvel0, segment, playback="time", latch=None):
     """The scene's rollouts of a batch in `engine`, advanced in segments: initial states qpos0 (B, nq), qvel0 (B, nv).
 
     The stepper's `advance(refs, steps)` runs every rollout `steps` physics steps on from where it
-    stands (refs: B references, full length from t = 0, played on the "time" clock; MJX: steps a
+    stands (refs: B references, full length from t = 0, played as `playback`; MJX: steps a
     multiple of `segment`, the length of its one compiled scan) and returns those steps' Trace
-    rows (B, steps, …), recorded after each step; `latched` (B,) says which measured contact."""
-    return engine_of(scene, engine).stepper(scene, qpos0, qvel0, segment)
+    rows (B, steps, …), recorded after each step; `latched` (B,) says which measured contact.
+    latch: what latches contact, "force" (the contact force every physics step) or, on a robot with a
+    force sensor, "sensor" (its readings); None: the scene's stepper's default."""
+    kw = {} if latch is None else {"latch": latch}
+    return engine_of(scene, engine).stepper(scene, qpos0, qvel0, segment, playback=playback, **kw)
 
 
 def replay(scene, ref, qpos0, qvel0, playback="time", engine="c"):

@@ -2,8 +2,12 @@
 
 A Reference (sims.controller) has one row per physics step from t = 0. `hold` keeps the tip
 still and stiff at a point (before a plan arrives). `stream` samples a reference at the
-streaming rate (the paper: 200 Hz) and interpolates linearly between the samples, as an
-impedance controller running faster than its set-points does. `splice` switches to a newer
+streaming rate (the paper: 200 Hz) and interpolates between the samples, as an impedance
+controller running faster than its set-points does: the tip point (and an arm's joint angles) by
+the cubic through the samples' positions and velocities, its velocity and acceleration that
+cubic's derivatives (so that the played position, velocity and feed-forward agree: linear
+interpolation of each left the tip 0.1 mm and 5 mm/s off its reference after a turn at a_max),
+every other field linearly. `splice` switches to a newer
 plan from a step on, blending the rows over a short window so that the command has no jump
 (a re-plan starts from the old reference's position and velocity at the switch, so that only
 accelerations and forces need the blend). Every per-row field is streamed and blended alike, the
@@ -13,11 +17,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from sims.controller import Reference, playback
+from sims.controller import Reference, hermite, playback
 
 STREAM_RATE = 200.0    # Hz (the paper's control rate)
 BLEND = 0.02           # s: the window over which a newer plan takes over
 ROWS = ("c", "cd", "cdd", "fn", "stiffness", "damping", "q", "qd", "qdd")   # per-row fields (the arm adds q, q̇, q̈)
+CURVES = (("c", "cd", "cdd"), ("q", "qd", "qdd"))   # (position, velocity, acceleration) rows streamed as one cubic
 
 
 def _rows(ref):
@@ -47,7 +52,13 @@ def stream(ref: Reference, timestep, rate=STREAM_RATE) -> Reference:
             return np.interp(k, at, a[at]).astype(a.dtype)
         return np.stack([np.interp(k, at, a[at, j]) for j in range(a.shape[1])], 1).astype(a.dtype)
 
-    return ref._replace(**{f: lin(getattr(ref, f)) for f in _rows(ref)})
+    out = {f: lin(getattr(ref, f)) for f in _rows(ref)}
+    for p, v, acc in CURVES:
+        if p in out:
+            pos, vel = np.asarray(getattr(ref, p)), np.asarray(getattr(ref, v))
+            out[p], out[v], out[acc] = (x.astype(pos.dtype) for x in hermite(
+                k * timestep, at * timestep, pos[at].astype(np.float64), vel[at].astype(np.float64)))
+    return ref._replace(**out)
 
 
 def splice(old: Reference, new: Reference, k, timestep, blend=BLEND) -> Reference:

@@ -62,8 +62,12 @@ def test_stream_interpolates_200hz_samples_and_splice_blends_without_a_jump():
     b = a._replace(c=(0.5 + 0.3 * np.sin(7 * t))[:, None] * U.astype(np.float32), cd=(2.1 * np.cos(7 * t))[:, None] * U)
     s = stream.stream(b, sc.timestep)
     np.testing.assert_allclose(s.c[::10], b.c[::10])       # the 200 Hz samples pass through
-    mid = 0.5 * (b.c[0:-10:10] + b.c[10::10])
+    h = 10 * sc.timestep                                    # the cubic through them: its midpoint, its slope there
+    mid = 0.5 * (b.c[0:-10:10] + b.c[10::10]) + h / 8 * (b.cd[0:-10:10] - b.cd[10::10])
     np.testing.assert_allclose(s.c[5:-10:10], mid, atol=1e-6)
+    np.testing.assert_allclose(s.cd[5:-10:10], 1.5 * (b.c[10::10] - b.c[0:-10:10]) / h
+                               - 0.25 * (b.cd[0:-10:10] + b.cd[10::10]), atol=1e-4)
+    np.testing.assert_allclose(s.cd[1:-1], np.gradient(s.c, sc.timestep, axis=0)[1:-1], atol=2e-3)   # consistent
     k, blend = 100, int(round(stream.BLEND / sc.timestep))
     sp = stream.splice(a, s, k, sc.timestep)
     np.testing.assert_array_equal(sp.c[:k + 1], a.c[:k + 1])

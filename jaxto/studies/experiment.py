@@ -21,8 +21,8 @@ import numpy as np
 
 import sims.engines
 from jaxto.problem import scenario
-from jaxto.studies import scenes
-from jaxto.studies.pipeline import Member, Pipeline, Planning
+from jaxto.studies import first_touch, scenes
+from jaxto.studies.pipeline import LATCH, PLAYBACK, Member, Pipeline, Planning
 from sims import estimation, metrics
 
 FRICTION = 0.005         # the true rolling-friction coefficient by default (a cart on hard wheels)
@@ -115,7 +115,9 @@ class Experiment:
                    "plan_status": first.status, "estimated_friction": est.friction, "noise": float(noise),
                    "replan_hz": float(replan), "plans": len(plans),
                    "replan_latency_ms": [1e3 * (a + b) for a, b, _ in out.latency[1:]],
-                   "diverged": bool(m["diverged"][0]), "engine": self.engine, "robot": self.robot}
+                   "diverged": bool(m["diverged"][0]), "engine": self.engine, "robot": self.robot,
+                   "first_touch": first_touch.breakdown(out, 0, self.pipeline().u, self.scene.timestep, PLAYBACK,
+                                                        LATCH)}
         if out.sensed is not None:       # the tool's force sensor at 100 Hz (the arm)
             summary["sensor_peak_force"], summary["baseline_sensor_peak_force"] = (
                 float(out.sensed[i][:, 1].max(initial=0.0)) for i in (0, 1))

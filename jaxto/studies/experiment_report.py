@@ -11,6 +11,7 @@ from jaxto.studies.baselines import COMPLIANCE_STIFFNESS
 
 def write_runs(out, runs):
     """Create the folder `out` and write experiment_{speed}.csv per run, summary.json, force.png (every
+    speed: the contact force at every physics step, the first touch marked with its force and closing
     speed) and positions.png (the fastest) into it; runs: [(summary, curves)] of `Experiment.run`."""
     os.makedirs(out, exist_ok=True)
     for s, c in runs:
@@ -22,15 +23,17 @@ def write_runs(out, runs):
     figures.write_json(os.path.join(out, "summary.json"), [s for s, _ in runs])
     fig, axes = figures.subplots(1, len(runs), figsize=(5.5 * len(runs), 3.6), squeeze=False)
     for ax, (s, c) in zip(axes[0], runs):
-        every = int(round(0.01 / (c["time"][1] - c["time"][0])))
-        t, k = c["time"], slice(every - 1, None, every)
-        ax.plot(t[k], c["baseline_force"][k], color="tab:red", lw=1, label=f"compliance K = {COMPLIANCE_STIFFNESS:g} (peak {s['baseline_peak_force']:.0f} N)")
-        ax.plot(t[k], c["force"][k], color="tab:blue", lw=1.5, label=f"impact-aware (peak {s['peak_force']:.0f} N)")
-        ax.plot(t, c["planned_force"], color="k", ls="--", lw=1, label="planned")
+        t = c["time"]
+        ax.plot(t, c["baseline_force"], color="tab:red", lw=1, label=f"compliance K = {COMPLIANCE_STIFFNESS:g} (peak {s['baseline_peak_force']:.0f} N)")
+        ax.plot(t, c["force"], color="tab:blue", lw=1.2, label=f"impact-aware (peak {s['peak_force']:.1f} N)")
+        ax.plot(t, c["planned_force"], color="k", ls="--", lw=1, label=f"planned (peak {s['planned_peak_force']:.1f} N)")
+        if (touch := s.get("first_touch")) is not None:
+            ax.plot([touch["time"]], [touch["force"]], "v", color="tab:blue", ms=7,
+                    label=f"first touch: {touch['force']:.1f} N at {1e3 * touch['closing_speed']:.1f} mm/s closing")
         ax.set_yscale("symlog", linthresh=20)
         ax.set_yticks([0, 10, 20, 50, 100, 200, 500, 1000, 2000])
         ax.set_yticklabels(["0", "10", "20", "50", "100", "200", "500", "1000", "2000"])
-        ax.set(xlabel="time [s]", ylabel="contact force [N] (100 Hz samples)",
+        ax.set(xlabel="time [s]", ylabel="contact force [N] (every physics step)",
                title=f"{s['speed']:.2f} m/s" + (f", re-planning {s['replan_hz']:g} Hz" if s["replan_hz"] else ", open loop"))
         ax.legend(fontsize=7)
     figures.save(fig, os.path.join(out, "force.png"))

@@ -63,9 +63,11 @@ MIN_SPEED = 0.05                             # m/s: no plan for an object (predi
 WORKSPACE_RESERVE = 5e-3  # m: the far end of the workspace along the motion is this much nearer in a re-planning member's
                           # tasks: its object arrives late and faster than the phantom, and pushed the tip up to 11 mm
                           # beyond the planned halt (1 mm beyond the 1 cm tolerance of `halted`)
-CONTACT_MARGIN = 1.5e-3   # m and m/s: a re-planning member plans for a phantom of the object, CLOSING_SPEED slower and
-CLOSING_SPEED = 0.01      # so far ahead that at the planned contact the real object is CONTACT_MARGIN behind the tip,
+CONTACT_MARGIN = 1e-3     # m and m/s: a re-planning member plans for a phantom of the object, CLOSING_SPEED slower and
+CLOSING_SPEED = 0.004     # so far ahead that at the planned contact the real object is CONTACT_MARGIN behind the tip,
                           # closing at CLOSING_SPEED (`closed_loop_task`)
+PLAYBACK = "touch"        # sims.controller: the contact stage starts on the measured first touch, the tip coasting till then
+LATCH = "force"           # contact latched on the contact force at every physics step (not a 100 Hz sensor)
 SHORTFALL = 0.03          # the phantom is this much lighter: the planned impulse falls short of the object's momentum
 MU_MAX = 0.01      # the fitted μ_r is clipped to [0, MU_MAX] for planning (a prior on the cart): from the
                    # default guess the first plans of the ±20/30 % study converged 16/16 at μ_r = 0.01, 10/16 at 0.02
@@ -207,6 +209,7 @@ class Outcome(NamedTuple):
     attempts: list               # per plan computed: (member, time it would take over, status, SQP iterations)
     refs: list                   # per member: the final Reference
     sensed: list = None          # per member: the tool's force sensor readings (time, n·f), if the robot has one
+    fits: list = None            # per member: [(t_start, Estimate)] of each plan in `plans`, the fit it was planned from
 
 
 class Pipeline:
@@ -235,7 +238,7 @@ class Pipeline:
         sc, dt, seg, T = self.scene, self.scene.timestep, self.segment, self.steps
         B, n, mass = len(members), -self.u, sc.object_mass
         q0, v0 = self.start_state(speed)
-        stepper = sims.engines.stepper(sc, self.engine, np.tile(q0, (B, 1)), np.tile(v0, (B, 1)), seg)
+        stepper = sims.engines.stepper(sc, self.engine, np.tile(q0, (B, 1)), np.tile(v0, (B, 1)), seg, PLAYBACK, LATCH)
         hold = sc.adapt(stream.hold(self.c0, n, mass, dt, T, ee_mass=sc.ee_mass))     # adapt: the arm's joint rows
         comp = sc.adapt(controller.compliance(self.c0, COMPLIANCE_STIFFNESS, mass, n, T))
         refs = [comp if m.kind == "compliance" else hold for m in members]
@@ -243,6 +246,7 @@ class Pipeline:
         rngs = [np.random.default_rng([seed, b]) for b in range(B)]
         samples = [([], []) for _ in range(B)]
         estimates, plans, latency, attempts = [None] * B, [[] for _ in range(B)], [], []
+        fits = [[] for _ in range(B)]
         tasks, contact_at = {}, {b: np.inf for b in aware}
         closed = frozenset(b for b in aware if members[b].replan and replan_hz > 0)
         replanning = set(closed)
@@ -253,10 +257,10 @@ class Pipeline:
         def plan_for(who, k_switch, first):
             """Fit, predict the state at k_switch, plan all aware members (who: those that act on theirs)."""
             t_switch, fit_s = k_switch * dt, 0.0
-            state = {}                       # member -> the task's arguments but `acceleration`
+            state, fitted = {}, {}           # member -> the task's arguments but `acceleration`; its Estimate
             for b in who:
                 t0 = time.perf_counter()
-                est = estimation.fit(*samples[b])
+                est = fitted[b] = estimation.fit(*samples[b])
                 fit_s += time.perf_counter() - t0
                 y, yd = (a[0] for a in estimation.predict(est, t_switch))
                 if first:
@@ -308,6 +312,7 @@ class Pipeline:
                     new = stream.stream(scenes.reference(p, sc, T, start=t_switch), dt)
                     refs[b] = stream.splice(refs[b], new, k_switch, dt)
                     plans[b].append((t_switch, p))
+                    fits[b].append((t_switch, fitted[b]))
                     tasks[b], contact_at[b] = tk, t_switch + p.contact_start
 
         progress = tqdm(total=T, unit="step", desc="rollouts", disable=not bar, file=sys.stderr)
@@ -333,4 +338,4 @@ class Pipeline:
         trace = Trace(*(np.concatenate([p[i] for p in parts], axis=1) for i in range(5)))
         samples = [(np.asarray(t), np.asarray(y)) for t, y in samples]
         sensed = [np.asarray(r).reshape(-1, 2) for r in stepper.sensed] if hasattr(stepper, "sensed") else None
-        return Outcome(trace, (np.arange(T) + 1) * dt, samples, estimates, plans, latency, attempts, refs, sensed)
+        return Outcome(trace, (np.arange(T) + 1) * dt, samples, estimates, plans, latency, attempts, refs, sensed, fits)

@@ -106,7 +106,8 @@ def steps_for(plans, sc, hold=1.0) -> int:
 
 
 def reference(plan, sc, steps, start=0.0) -> controller.Reference:
-    """The plan's Reference, with its contact time and planned object speed (for the playbacks).
+    """The plan's Reference, with its contact time, planned object speed and the planned object's acceleration
+    over the last free step (its coast: the rolling friction), for the playbacks.
 
     start: the time (a multiple of the timestep) at which the plan's clock starts; rows before it
     hold the plan's first knot."""
@@ -114,7 +115,10 @@ def reference(plan, sc, steps, start=0.0) -> controller.Reference:
     ref = controller.playback(plan.time + start, plan.traj["c"], plan.traj["cd"],
                               plan.traj["f"] @ n, plan.traj["fd"] @ n, plan.stiffness, n, plan.mass,
                               sc.timestep, steps, ee_mass=sc.ee_mass)
-    ref = ref._replace(contact_time=np.float32(plan.contact_start + start), speed=np.float32(-plan.traj["yd"][0] @ n))
+    i = max(int(np.argmax(plan.in_contact)), 1)
+    coast = (plan.traj["yd"][i] - plan.traj["yd"][i - 1]) / (plan.time[i] - plan.time[i - 1])
+    ref = ref._replace(contact_time=np.float32(plan.contact_start + start), speed=np.float32(-plan.traj["yd"][0] @ n),
+                       coast=np.asarray(coast, np.float32))
     return sc.adapt(ref)
 
 

@@ -14,9 +14,10 @@ from sims.arm.lwr import NQ_OBJECT
 from sims.trace import Trace, c_normal_force
 
 
-def tick(m, d, scene, ref: ArmReference, clock, k, playback, y_start, sense, work):
+def tick(m, d, scene, ref: ArmReference, clock, k, playback, y_start, sense, work, latch_on_sensor=True):
     """One control tick at step k in the C engine: MuJoCo's forward pass, the tool's sensor read when `sense`
-    (100 Hz) and the latch, the playback clock, the torques into d.ctrl (held until the next tick).
+    (100 Hz) and the latch on it (if latch_on_sensor), the playback clock, the torques into d.ctrl (held until
+    the next tick).
 
     work: (jacp, jacr, M) buffers (`work_buffers`). Returns (clock, the sensed n·f or None)."""
     jacp, jacr, M = work
@@ -26,9 +27,10 @@ def tick(m, d, scene, ref: ArmReference, clock, k, playback, y_start, sense, wor
     fs = None
     if sense:
         fs = sensed_force(np, rot, d.sensordata[:3], d.sensordata[3:6], n)
-        clock = controller.latch(np, playback, ref, clock, k * dt, tip, fs, dt)
+        if latch_on_sensor:
+            clock = controller.latch(np, playback, ref, clock, k * dt, tip, fs, dt)
     clock = controller.sense(np, playback, ref, clock, k, dt, -n @ (d.qpos[:NQ_OBJECT] - y_start))
-    row = row_at(np, ref, clock, k * dt, dt)
+    row = row_at(np, ref, clock, k * dt, dt, coast=playback == "touch")
     mujoco.mj_jacSite(m, d, jacp, jacr, site)
     mujoco.mj_fullM(m, d, M)
     d.ctrl[:] = torque(np, row, tip, jacp[:, NQ_OBJECT:], jacr[:, NQ_OBJECT:], rot[:, 2], d.qpos[NQ_OBJECT:],

@@ -36,7 +36,7 @@ def ticks(timestep):
 
 
 class ArmReference(NamedTuple):
-    """A sims.controller.Reference (the first 11 fields, the same meaning) with joint rows from IK."""
+    """A sims.controller.Reference (the first 12 fields, the same meaning) with joint rows from IK."""
     c: np.ndarray
     cd: np.ndarray
     cdd: np.ndarray
@@ -48,6 +48,7 @@ class ArmReference(NamedTuple):
     normal: np.ndarray
     contact_time: np.ndarray
     speed: np.ndarray
+    coast: np.ndarray
     q: np.ndarray          # (T, 7) joint angles putting the tip at c (tool along n)
     qd: np.ndarray         # (T, 7)
     qdd: np.ndarray        # (T, 7)
@@ -74,18 +75,20 @@ def arm_reference(scene, ref: controller.Reference, max_error=1e-3) -> ArmRefere
     return ArmReference(*ref, f32(q), f32(qd), f32(qdd))
 
 
-def row_at(xp, ref: ArmReference, clock, t, timestep, hold=CONTROL_PERIOD) -> ArmReference:
+def row_at(xp, ref: ArmReference, clock, t, timestep, hold=CONTROL_PERIOD, coast=False) -> ArmReference:
     """sims.controller.row_at, the joint rows sampled and time-scaled alike (q̇ × s, q̈ × s²).
 
     The planned force is the mean over the `hold` the torques are held for, so that a held tick
     delivers the planned impulse (a plan ending with 16 N between ticks would otherwise push on for
     up to a tick: 5 ms × 16 N sets a 20 kg object drifting back at 4 mm/s).
     """
-    row = controller.row_at(xp, ref, clock, t, timestep)
+    row = controller.row_at(xp, ref, clock, t, timestep, coast=coast)
     at, s = controller.sampler(xp, clock, t, timestep, ref.fn.shape[0]), clock.rate
     sub = int(round(hold / timestep))
     fn = sum(controller.sampler(xp, clock, t + (i + 0.5) * timestep, timestep, ref.fn.shape[0])(ref.fn)
              for i in range(sub)) / sub
+    if coast:
+        fn = xp.where(controller.coasting(xp, ref, clock, t, timestep), 0.0, fn)
     return row._replace(fn=fn * s**2, q=at(ref.q), qd=at(ref.qd) * s, qdd=at(ref.qdd) * s**2)
 
 

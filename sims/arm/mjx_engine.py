@@ -19,9 +19,10 @@ from sims.quiet_mjx import mjx
 from sims.trace import Trace, f32, mjx_normal_force
 
 
-def tick(mx, m, scene, playback, ref: ArmReference, d, clock, j, y_start):
+def tick(mx, m, scene, playback, ref: ArmReference, d, clock, j, y_start, latch_on_sensor=True):
     """One control tick j in MJX: the forward pass, the tool's sensor read every other tick (100 Hz) and the
-    latch, the playback clock, the torques into d.ctrl. Returns (d, clock, the sensed n·f, read or not)."""
+    latch on it (if latch_on_sensor), the playback clock, the torques into d.ctrl. Returns (d, clock, the sensed
+    n·f, read or not)."""
     site, body = m.site("ft").id, m.body("tip").id
     per, every = ticks(scene.timestep)
     n, dt, k = ref.normal, scene.timestep, j * per
@@ -30,9 +31,10 @@ def tick(mx, m, scene, playback, ref: ArmReference, d, clock, j, y_start):
     c = d.site_xpos[site] + scene.tip_radius * n
     fs = sensed_force(jnp, rot, d.sensordata[:3], d.sensordata[3:6], n)
     read = j % every == 0
-    clock = controller.latch(jnp, playback, ref, clock, k * dt, c, jnp.where(read, fs, 0.0), dt)
+    if latch_on_sensor:
+        clock = controller.latch(jnp, playback, ref, clock, k * dt, c, jnp.where(read, fs, 0.0), dt)
     clock = controller.sense(jnp, playback, ref, clock, k, dt, -n @ (d.qpos[:NQ_OBJECT] - y_start))
-    row = row_at(jnp, ref, clock, k * dt, dt)
+    row = row_at(jnp, ref, clock, k * dt, dt, coast=playback == "touch")
     jacp, jacr = mjx.jac(mx, d, d.site_xpos[site], body)
     tau = torque(jnp, row, c, jacp[NQ_OBJECT:].T, jacr[NQ_OBJECT:].T, rot[:, 2], d.qpos[NQ_OBJECT:], d.qvel[NQ_OBJECT:],
                  d.qfrc_bias[NQ_OBJECT:], mjx.full_m(mx, d)[NQ_OBJECT:, NQ_OBJECT:], clock.latched)

@@ -4,6 +4,9 @@
 batch vmapped, float32) run the arm's control loop of sims.arm.c_engine and sims.arm.mjx_engine
 (Cartesian impedance at 200 Hz, the tool's force sensor read at 100 Hz and latching contact, the
 object's rolling friction), carrying each rollout's playback clock from one segment to the next.
+`latch` says what latches contact (the stage's gains from the next control tick on): "sensor", the
+tool's sensor read at 100 Hz, or "force", the contact force at every physics step (a force signal
+as fast as the simulation: the first touch's 1–2 ms spike, which 100 Hz readings miss).
 References are ArmReferences (sims.arm.scene.ArmScene.adapt), one row per physics step from t = 0.
 Rows are recorded after each step (sims.trace.Trace): c is the tip's surface point from the kinematics of the post-step state, ċ its
 velocity (C: MuJoCo's site velocity; MJX: the backward difference of c); `sensed[b]` keeps rollout
@@ -23,12 +26,22 @@ from sims.arm.lwr import NQ_OBJECT
 from sims.quiet_mjx import mjx
 from sims.trace import Trace, c_normal_force, f32, f32_batch, mjx_normal_force
 
+LATCHES = ("sensor", "force")
+
+
+def _check(playback, latch):
+    if playback not in controller.PLAYBACKS:
+        raise ValueError(f"playback: one of {controller.PLAYBACKS} (got {playback!r})")
+    if latch not in LATCHES:
+        raise ValueError(f"latch: one of {LATCHES} (got {latch!r})")
+
 
 class ArmCStepper:
-    def __init__(self, scene, qpos0, qvel0, segment=None, playback="time"):
+    def __init__(self, scene, qpos0, qvel0, segment=None, playback="time", latch="sensor"):
         """qpos0 (B, nq), qvel0 (B, nv): the batch's initial states (the arm's joints after the object's 3);
         segment: unused (any step count advances)."""
-        self.scene, self.m, self.playback = scene, engines.model(scene), playback
+        _check(playback, latch)
+        self.scene, self.m, self.playback, self.latch = scene, engines.model(scene), playback, latch
         self.data, self.y_start = [], []
         for q, v in zip(np.atleast_2d(qpos0), np.atleast_2d(qvel0)):
             d = mujoco.MjData(self.m)
@@ -61,7 +74,7 @@ class ArmCStepper:
                 k = self.k + j
                 if k % per == 0:
                     self.clocks[b], fs = c_engine.tick(m, d, sc, ref, self.clocks[b], k, self.playback, self.y_start[b],
-                                                       (k // per) % every == 0, self.work)
+                                                       (k // per) % every == 0, self.work, self.latch == "sensor")
                     if fs is not None:
                         self.sensed[b].append((k * dt, fs))
                 c_engine.apply_friction(sc, d)
@@ -73,6 +86,9 @@ class ArmCStepper:
                 mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, site, vel, 0)
                 out[0][b, j], out[1][b, j] = d.qpos[:NQ_OBJECT], d.qvel[:NQ_OBJECT]
                 out[2][b, j], out[3][b, j] = d.site_xpos[site] + r * n, vel[3:]
+                if self.latch == "force":
+                    self.clocks[b] = controller.latch(np, self.playback, ref, self.clocks[b], (k + 1) * dt, out[2][b, j],
+                                                      out[4][b, j], dt)
         self.k += steps
         return Trace(*out)
 
@@ -80,9 +96,10 @@ class ArmCStepper:
 class ArmMjxStepper:
     """The same in MJX: one jitted scan over a segment's control ticks (a fixed length), called repeatedly."""
 
-    def __init__(self, scene, qpos0, qvel0, segment, playback="time"):
+    def __init__(self, scene, qpos0, qvel0, segment, playback="time", latch="sensor"):
         """qpos0 (B, nq), qvel0 (B, nv): the batch's initial states; segment: physics steps per compiled scan
         (a multiple of the control tick)."""
+        _check(playback, latch)
         per, _ = ticks(scene.timestep)
         if segment % per:
             raise ValueError(f"segment ({segment} steps) must be a multiple of the control tick ({per} steps)")
@@ -104,14 +121,18 @@ class ArmMjxStepper:
 
             def control_tick(carry, j):
                 d, clock = carry
-                d, clock, fs, read = mjx_engine.tick(mx, m, scene, playback, ref, d, clock, j, y_start)
+                d, clock, fs, read = mjx_engine.tick(mx, m, scene, playback, ref, d, clock, j, y_start, latch == "sensor")
 
-                def physics(d, _):
+                def physics(carry, i):
+                    d, clock = carry
                     d = mjx.step(mx, mjx_engine.with_friction(scene, d))
                     after = mjx.kinematics(mx, d)
-                    return d, (d.qpos[:NQ_OBJECT], d.qvel[:NQ_OBJECT], after.site_xpos[site] + r * n, mjx_normal_force(d, n))
+                    c, fn = after.site_xpos[site] + r * n, mjx_normal_force(d, n)
+                    if latch == "force":
+                        clock = f32(controller.latch(jnp, playback, ref, clock, ((j * per) + i + 1) * dt, c, fn, dt))
+                    return (d, clock), (d.qpos[:NQ_OBJECT], d.qvel[:NQ_OBJECT], c, fn)
 
-                d, rows = jax.lax.scan(physics, d, None, length=per)
+                (d, clock), rows = jax.lax.scan(physics, (d, clock), jnp.arange(per))
                 return (d, clock), (rows, fs, read)
 
             (d, clock), (rows, fs, read) = jax.lax.scan(control_tick, (d, clock), j0 + jnp.arange(count))

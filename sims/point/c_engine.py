@@ -27,7 +27,7 @@ def run_one(scene, ref: Reference, qpos0, qvel0, playback="time", record=None) -
     qpos = np.zeros((steps, m.nq)) if record is not None else None
     for k in range(steps):
         clock = controller.sense(np, playback, ref, clock, k, dt, -n @ (d.qpos[:nu] - y_start))
-        row = controller.row_at(np, ref, clock, k * dt, dt)
+        row = controller.row_at(np, ref, clock, k * dt, dt, coast=playback == "touch")
         d.ctrl[:] = control(np, row, d.qpos[nu:] + r * n, d.qvel[nu:], clock.latched, scene.ee_mass)
         if scene.rolling_friction > 0:
             d.qfrc_applied[:nu] = friction.force(np, d.qvel[:nu], scene.rolling_friction, scene.object_mass)

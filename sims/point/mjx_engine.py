@@ -40,7 +40,7 @@ def make_rollout(scene, playback="time", batch=None):
         def step(carry, k):
             d, clock = carry
             clock = controller.sense(jnp, playback, ref, clock, k, dt, -ref.normal @ (d.qpos[:nu] - qpos0[:nu]))
-            row = controller.row_at(jnp, ref, clock, k * dt, dt)
+            row = controller.row_at(jnp, ref, clock, k * dt, dt, coast=playback == "touch")
             u = control(jnp, row, d.qpos[nu:] + r * ref.normal, d.qvel[nu:], clock.latched, me)
             d, fn = physics_step(mx, d, u, scene, ref.normal)
             c = d.qpos[nu:] + r * ref.normal

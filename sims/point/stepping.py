@@ -3,8 +3,9 @@
 `CStepper` (MuJoCo's C engine, one MjData per rollout, float64) and `MjxStepper` (MJX, the batch
 vmapped, float32) share sims.engines.stepper's interface: `advance(refs, steps) -> Trace` runs
 every rollout of the batch `steps` physics steps from where it stands, with its own Reference
-(full length, one row per step from t = 0, played on the "time" clock: row k at step k) and its
-own contact latch, and returns those steps' rows. The per-step law is that of
+(full length, one row per step from t = 0, played as `playback`: sims.controller.PLAYBACKS but
+"progress") and its own contact latch (the contact force, every physics step), and returns those
+steps' rows. The per-step law is that of
 sims.point.mjx_engine and sims.point.c_engine (the impedance controller, rolling friction, the
 contact force from the constraint solution).
 """
@@ -21,44 +22,57 @@ from sims.point.mjx_engine import physics_step
 from sims.quiet_mjx import mjx
 from sims.trace import Trace, c_normal_force, f32, f32_batch
 
+STEPPER_PLAYBACKS = ("time", "trigger", "touch")   # "progress" needs the object's start, which a segment has not
 
-def row(ref, k):
-    """Row k of a Reference (the "time" clock)."""
-    return ref._replace(c=ref.c[k], cd=ref.cd[k], cdd=ref.cdd[k], fn=ref.fn[k], stiffness=ref.stiffness[k],
-                        damping=ref.damping[k])
+
+def check_playback(playback, latch):
+    """ValueError naming what is wrong for a point stepper's playback and latch (the point has no force sensor)."""
+    if playback not in STEPPER_PLAYBACKS:
+        raise ValueError(f"playback: one of {STEPPER_PLAYBACKS} for a stepper (got {playback!r})")
+    if latch != "force":
+        raise ValueError(f"latch: the point robot latches on the contact force (\"force\"; got {latch!r})")
 
 
 class CStepper:
-    def __init__(self, scene, qpos0, qvel0, segment=None):
+    def __init__(self, scene, qpos0, qvel0, segment=None, playback="time", latch="force"):
         """qpos0 (B, nq), qvel0 (B, nv): the batch's initial states; segment: unused (any step count advances)."""
-        self.scene, self.m = scene, engines.model(scene)
+        check_playback(playback, latch)
+        self.scene, self.m, self.playback = scene, engines.model(scene), playback
         self.data = []
         for q, v in zip(np.atleast_2d(qpos0), np.atleast_2d(qvel0)):
             d = mujoco.MjData(self.m)
             d.qpos[:], d.qvel[:] = q, v
             self.data.append(d)
-        self.latched = np.zeros(len(self.data), bool)
+        self.clocks = [controller.start_clock(np, scene.dim) for _ in self.data]
         self.k = 0
+
+    @property
+    def latched(self):
+        """(B,) contact measured so far."""
+        return np.array([bool(c.latched) for c in self.clocks])
 
     def advance(self, refs, steps) -> Trace:
         """refs: a list of B References (or one, shared). Rows (B, steps, ...) of the steps run."""
         refs = refs if isinstance(refs, (list, tuple)) else [refs] * len(self.data)
-        sc, nu = self.scene, self.scene.dim
+        sc, nu, dt, coast = self.scene, self.scene.dim, self.scene.timestep, self.playback == "touch"
         out = [np.zeros((len(self.data), steps, nu)) for _ in range(4)] + [np.zeros((len(self.data), steps))]
         for b, (d, ref) in enumerate(zip(self.data, refs)):
             n = ref.normal.astype(np.float64)
             ref = ref._replace(normal=n)
+            clock = self.clocks[b]
             for j in range(steps):
                 k = self.k + j
-                d.ctrl[:] = control(np, row(ref, k), d.qpos[nu:] + sc.tip_radius * n, d.qvel[nu:], self.latched[b],
-                                    sc.ee_mass)
+                row = controller.row_at(np, ref, clock, k * dt, dt, coast=coast)
+                d.ctrl[:] = control(np, row, d.qpos[nu:] + sc.tip_radius * n, d.qvel[nu:], clock.latched, sc.ee_mass)
                 if sc.rolling_friction > 0:
                     d.qfrc_applied[:nu] = friction.force(np, d.qvel[:nu], sc.rolling_friction, sc.object_mass)
                 mujoco.mj_step(self.m, d)
                 f = c_normal_force(d, n)
-                self.latched[b] |= f > controller.CONTACT_FORCE
+                clock = controller.latch(np, self.playback, ref, clock, (k + 1) * dt, d.qpos[nu:] + sc.tip_radius * n, f,
+                                         dt)
                 out[0][b, j], out[1][b, j] = d.qpos[:nu], d.qvel[:nu]
                 out[2][b, j], out[3][b, j], out[4][b, j] = d.qpos[nu:] + sc.tip_radius * n, d.qvel[nu:], f
+            self.clocks[b] = clock
         self.k += steps
         return Trace(*out)
 
@@ -66,33 +80,38 @@ class CStepper:
 class MjxStepper:
     """The same in MJX: one jitted scan of a fixed segment length, called repeatedly (one compilation)."""
 
-    def __init__(self, scene, qpos0, qvel0, segment):
+    def __init__(self, scene, qpos0, qvel0, segment, playback="time", latch="force"):
         """qpos0 (B, nq), qvel0 (B, nv): the batch's initial states; segment: physics steps per compiled scan."""
+        check_playback(playback, latch)
         self.scene, self.segment, self.k = scene, int(segment), 0
+        nu, r, me, dt = scene.dim, scene.tip_radius, scene.ee_mass, scene.timestep
         with jax.enable_x64(False):
             mx = f32(mjx.put_model(scene.model()))
             d0 = f32(mjx.make_data(mx))
             q, v = jnp.asarray(np.atleast_2d(qpos0), jnp.float32), jnp.asarray(np.atleast_2d(qvel0), jnp.float32)
-            self.state = (jax.vmap(lambda a, b: d0.replace(qpos=a, qvel=b))(q, v), jnp.zeros(q.shape[0], bool))
-        nu, r, me = scene.dim, scene.tip_radius, scene.ee_mass
+            clock0 = f32(controller.start_clock(jnp, nu))
+            self.state = (jax.vmap(lambda a, b: d0.replace(qpos=a, qvel=b))(q, v),
+                          jax.tree.map(lambda a: jnp.broadcast_to(a, (q.shape[0], *a.shape)), clock0))
 
-        def one(d, latched, ref, k0):
+        def one(d, clock, ref, k0):
             def step(carry, k):
-                d, latched = carry
-                u = control(jnp, row(ref, k), d.qpos[nu:] + r * ref.normal, d.qvel[nu:], latched, me)
+                d, clock = carry
+                row = controller.row_at(jnp, ref, clock, k * dt, dt, coast=playback == "touch")
+                u = control(jnp, row, d.qpos[nu:] + r * ref.normal, d.qvel[nu:], clock.latched, me)
                 d, fn = physics_step(mx, d, u, scene, ref.normal)
-                latched = latched | (fn > controller.CONTACT_FORCE)
-                return (d, latched), (d.qpos[:nu], d.qvel[:nu], d.qpos[nu:] + r * ref.normal, d.qvel[nu:], fn)
+                c = d.qpos[nu:] + r * ref.normal
+                clock = f32(controller.latch(jnp, playback, ref, clock, (k + 1) * dt, c, fn, dt))
+                return (d, clock), (d.qpos[:nu], d.qvel[:nu], c, d.qvel[nu:], fn)
 
-            (d, latched), rows = jax.lax.scan(step, (d, latched), k0 + jnp.arange(self.segment))
-            return d, latched, rows
+            (d, clock), rows = jax.lax.scan(step, (d, clock), k0 + jnp.arange(self.segment))
+            return d, clock, rows
 
         self._seg = jax.jit(jax.vmap(one, in_axes=(0, 0, 0, None)))
 
     @property
     def latched(self):
         """(B,) contact measured so far."""
-        return np.asarray(self.state[1])
+        return np.asarray(self.state[1].latched)
 
     def advance(self, refs, steps) -> Trace:
         """refs: a list of B References; steps: a multiple of the segment length."""
@@ -100,8 +119,8 @@ class MjxStepper:
         parts = []
         with jax.enable_x64(False):
             for _ in range(steps // self.segment):
-                d, latched, rows = self._seg(*self.state, batch, jnp.int32(self.k))
-                self.state = (d, latched)
+                d, clock, rows = self._seg(*self.state, batch, jnp.int32(self.k))
+                self.state = (d, clock)
                 self.k += self.segment
                 parts.append(rows)
         return Trace(*(np.concatenate([np.asarray(p[i], np.float64) for p in parts], axis=1) for i in range(5)))

@@ -1,0 +1,59 @@
+"""The first touch in closed loop (C engine, σ = 1 mm, re-planning at 20 Hz): its force within the bound of the plan on
+both robots, its breakdown summing to the measured closing speed, and the "touch" playback's coast."""
+import numpy as np
+import pytest
+
+from jaxto.studies import experiment
+from sims import controller, stream
+
+BOUND = 1.25          # the measured peak (MuJoCo's contact force at every step) within 25 % of the planned peak
+PARTS = ("estimate_speed", "plan_speed", "streaming_speed", "tracking_speed")
+
+
+@pytest.fixture(scope="module", params=["point", "arm"])
+def closed_loop(request):
+    ex = experiment.Experiment("halt", robot=request.param, engine="c")
+    summary, _ = ex.run(0.66, replan=20.0, seed=0)
+    return summary
+
+
+def test_the_first_touch_is_within_the_bound_of_the_plan(closed_loop):
+    s = closed_loop
+    touch = s["first_touch"]
+    assert s["plan_status"] == "converged" and not s["diverged"]
+    assert not s["contact_lost"] and s["halted"]
+    assert touch["force"] <= BOUND * s["planned_peak_force"], touch
+    assert s["peak_force"] <= BOUND * s["planned_peak_force"], s
+    assert touch["latch_delay"] == pytest.approx(0.0, abs=1e-12)     # latched on the contact force at the touch
+
+
+def test_the_breakdown_sums_to_the_measured_closing_speed(closed_loop):
+    touch = closed_loop["first_touch"]
+    assert touch["closing_speed"] > 0                        # the object met the tip: it was closing
+    assert sum(touch[k] for k in PARTS) == pytest.approx(touch["closing_speed"], abs=1e-9)
+    assert abs(touch["estimate_position_at_touch"]) < 3e-3 and touch["plans_before"] >= 2
+
+
+def test_the_touch_playback_coasts_from_the_contact_row_until_contact_is_measured():
+    dt, steps, u = 5e-4, 400, np.array([0.0, 1.0, 0.0])
+    t = np.arange(steps) * dt
+    ref = stream.hold(np.zeros(3), -u, 20.0, dt, steps)
+    ref = ref._replace(c=(0.3 * t + t**2)[:, None] * u, cd=(0.3 + 2 * t)[:, None] * u,
+                       fn=np.full(steps, 5.0, np.float32), contact_time=np.float32(0.05), coast=np.float32(-0.05) * u)
+    clock = controller.start_clock(np, 3)
+    i = 100                                                 # the contact row: 0.05 s
+    before = controller.row_at(np, ref, clock, 0.04, dt, coast=True)
+    np.testing.assert_allclose(before.c, ref.c[80], atol=1e-7)     # the plan's own rows until then
+    for tau in (0.01, 0.1):
+        row = controller.row_at(np, ref, clock, i * dt + tau, dt, coast=True)
+        np.testing.assert_allclose(row.c, ref.c[i] + ref.cd[i] * tau - 0.025 * tau**2 * u, atol=1e-7)
+        np.testing.assert_allclose(row.cd, ref.cd[i] - 0.05 * tau * u, atol=1e-7)
+        np.testing.assert_allclose(row.cdd, -0.05 * u, atol=1e-7)
+        assert row.fn == 0.0                                 # no planned force before the touch
+    late = controller.latch(np, "touch", ref, clock, 0.1, np.array([0.0, 0.07, 0.0]), 1.0, dt)
+    assert late.latched and late.tau0 == pytest.approx(0.1)        # late: the contact stage at its own time
+    early = controller.latch(np, "touch", ref, clock, 0.03, np.array([0.0, 0.01, 0.0]), 1.0, dt)
+    assert early.tau0 == pytest.approx(0.05)                        # early: it starts on the touch
+    for c, t in ((late, 0.1), (early, 0.03)):
+        row = controller.row_at(np, ref, c, t, dt, coast=True)
+        np.testing.assert_allclose(row.c, [0.0, 0.07 if c is late else 0.01, 0.0], atol=1e-6)   # from where the tip is
