@@ -15,7 +15,7 @@ progress along n (sampled every SENSING_PERIOD) until contact, then runs at the 
 then, with K s², B s and forces s²: the exact time-scaling of the plan to the true speed
 (positions unchanged, accelerations and forces ×s²); "touch" is "trigger" whose reference, if the
 plan's contact time passes with no contact measured, coasts on from the plan's contact row with the
-object's planned deceleration (`coast`) and no force until the touch, and then takes the plan's
+object's planned deceleration (`coast`; after GUARD_DELAY, GUARD more) and no force until the touch, and then takes the plan's
 contact stage at its own time, shifted to where the tip is (the tip met the object at its coasting
 speed, not braking with the plan; the object still ends where the plan halts it).
 
@@ -30,6 +30,8 @@ from typing import NamedTuple
 import numpy as np
 
 CONTACT_FORCE = 0.1   # N: a measured normal force above this counts as contact (latches the stage gains)
+GUARD_DELAY, GUARD = 0.3, 0.05    # s, m/s²: a "touch" coast this long slows on by GUARD more than the planned object,
+                                  # so that an object the tip had outrun (a speed estimated high) still catches it
 SENSING_PERIOD = 0.01  # s: the object's position is measured at 100 Hz (the paper's sensing rate)
 PLAYBACKS = ("time", "trigger", "progress", "touch")
 
@@ -99,9 +101,13 @@ def row_at(xp, ref: Reference, clock: Clock, t, timestep, coast=False) -> Refere
     late = coasting(xp, ref, clock, t, timestep)
     i = contact_row(xp, ref, timestep)
     tau = xp.maximum(t - i * timestep, 0.0)
-    c = ref.c[i] + ref.cd[i] * tau + 0.5 * ref.coast * tau**2
-    return row._replace(c=xp.where(late, c, row.c), cd=xp.where(late, ref.cd[i] + ref.coast * tau, row.cd),
-                        cdd=xp.where(late, ref.coast + 0.0 * row.cdd, row.cdd), fn=xp.where(late, 0.0, row.fn))
+    g = xp.maximum(tau - GUARD_DELAY, 0.0)                  # the guard's time
+    guard = GUARD * ref.normal                              # slowing along the motion −n: towards n
+    c = ref.c[i] + ref.cd[i] * tau + 0.5 * ref.coast * tau**2 + 0.5 * guard * g**2
+    cd = ref.cd[i] + ref.coast * tau + guard * g
+    cdd = ref.coast + guard * (g > 0)
+    return row._replace(c=xp.where(late, c, row.c), cd=xp.where(late, cd, row.cd),
+                        cdd=xp.where(late, cdd + 0.0 * row.cdd, row.cdd), fn=xp.where(late, 0.0, row.fn))
 
 
 def sense(xp, playback, ref: Reference, clock: Clock, k, timestep, progress) -> Clock:

@@ -105,6 +105,7 @@ def human_study(s) -> str:
     lines = [f"{s['speed']:.2f} m/s, ε over ±{s['spread']:.0%}, {s['samples']} samples, re-planning {s['replan_hz']:g} Hz"]
     for m in ("open_loop", "replan"):
         r, f = s[m], s[m]["peak_force"]
-        lines.append(f"  {m:10s} success {r['success_rate']:.2f}  contact lost {r['contact_lost_rate']:.2f}  "
+        lines.append(f"  {m:10s} success {r['success_rate']:.2f}  within 50 % of plan {r['within_bound_rate']:.2f}  "
+                     f"contact lost {r['contact_lost_rate']:.2f}  "
                      f"halted {r['halted_rate']:.2f}  peak p50 {f['p50']:.1f} / p95 {f['p95']:.1f} / max {f['max']:.1f} N")
     return "\n".join(lines)

@@ -63,7 +63,8 @@ def breakdown(out, b, u, timestep, playback="time", latch="force") -> dict | Non
         t_row = float(controller.contact_row(np, ref, timestep)) * timestep - start   # where the coast starts
         late = max(t - start - t_row, 0.0) if coast else 0.0
         _, cd_plan, _ = hermite(np.array([t - start - late]), plan.time, plan.traj["c"], plan.traj["cd"])   # (1, ν)
-        cd_plan = cd_plan[0] + late * np.asarray(ref.coast, np.float64)
+        guard = controller.GUARD * max(late - controller.GUARD_DELAY, 0.0) * np.asarray(ref.normal, np.float64)
+        cd_plan = cd_plan[0] + late * np.asarray(ref.coast, np.float64) + guard
         result.update({
             "estimate_speed": float(u @ (yd - yd_fit)), "plan_speed": float(u @ (yd_fit - cd_plan)),
             "streaming_speed": float(u @ (cd_plan - cd_ref)),

@@ -5,6 +5,9 @@ Times run from the moment the object enters the tracking window:
 - at WINDOW: fit y0, ẏ0, μ_r (sims.estimation), predict the object's state at
   t_plan = WINDOW + BUDGET (the planner's time budget: the paper's 150 ms), plan from it (Planning:
   the osqp Planner or the jitted JitPlanner) and stream the plan from t_plan at 200 Hz (sims.stream);
+- every reference is played as sims.controller's "touch" playback (PLAYBACK: a tip past the plan's
+  contact time coasts until the touch, and the contact stage starts on it), contact latched on the
+  contact force at every physics step (LATCH);
 - re-planning at HZ: at each tick t before contact, fit all samples so far, predict the state at
   the next tick t⁺ and plan from it with the end-effector starting at the current command's
   position and velocity at t⁺ (so the command stays continuous), from the new task's default guess
@@ -164,10 +167,10 @@ def closed_loop_task(params, y, yd, c, cd, friction, lead_time, acceleration=RES
     the tip after the planned contact, closing at about CLOSING_SPEED. Why: the planned approach
     ends with the tip turning at up to a_max to match the object's speed at the contact instant, so
     an object early by e meets it at about sqrt(2 a_max e) (on `halt` at 0.63 m/s, C engine, known
-    offsets: 0.5 mm early, 135 N against 14 N planned), while one that is late meets a tip riding on
-    at its speed; with a margin only the tip then slows as the planned force rises (3 mm late: 46 N).
-    With both, the peak stayed within 3x the planned from 2 mm ahead to 3 mm behind the predicted
-    position (21 N at the prediction: the closing speed's price). The phantom is also SHORTFALL
+    offsets: 0.5 mm early, 135 N against 14 N planned), while one that is late meets a tip that
+    coasts at the phantom's speed until the touch (the PLAYBACK), so that it touches at about
+    CLOSING_SPEED plus the estimate's own speed error (about 1,700 N per m/s on the point's first
+    touch: docs/experiment.md, "The first touch"). The phantom is also SHORTFALL
     lighter, so that the object keeps a little momentum at the end of the plan and rests against the
     tip, which then holds still without a force offset: a late object was otherwise halted a few ms
     early, pushed back and drifted 1.1 mm off the tip (contact lost, not halted).
