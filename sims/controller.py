@@ -83,8 +83,9 @@ def contact_row(xp, ref: Reference, timestep):
 
 
 def coasting(xp, ref: Reference, clock: Clock, t, timestep):
-    """() whether the "touch" playback coasts at t: the plan's contact row passed, no contact measured yet."""
-    return ~clock.latched & (t > contact_row(xp, ref, timestep) * timestep)
+    """() whether the "touch" playback coasts at t: the plan's contact row passed, no contact measured yet (a
+    reference without a planned contact, contact_time 0 — a hold, the compliance baseline — never coasts)."""
+    return ~clock.latched & (ref.contact_time > 0) & (t > contact_row(xp, ref, timestep) * timestep)
 
 
 def row_at(xp, ref: Reference, clock: Clock, t, timestep, coast=False) -> Reference:

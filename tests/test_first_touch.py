@@ -55,6 +55,8 @@ def test_the_touch_playback_coasts_from_the_contact_row_until_contact_is_measure
         np.testing.assert_allclose(row.cd, ref.cd[i] - (0.05 * tau + controller.GUARD * g) * u, atol=1e-7)
         np.testing.assert_allclose(row.cdd, a * u, atol=1e-7)
         assert row.fn == 0.0                                 # no planned force before the touch
+    hold = ref._replace(contact_time=np.float32(0.0))                # no planned contact: the rows, no coast
+    np.testing.assert_allclose(controller.row_at(np, hold, clock, 0.15, dt, coast=True).c, ref.c[300], atol=1e-7)
     late = controller.latch(np, "touch", ref, clock, 0.1, np.array([0.0, 0.07, 0.0]), 1.0, dt)
     assert late.latched and late.tau0 == pytest.approx(0.1)        # late: the contact stage at its own time
     early = controller.latch(np, "touch", ref, clock, 0.03, np.array([0.0, 0.01, 0.0]), 1.0, dt)

@@ -7,6 +7,7 @@ import numpy as np
 
 from jaxto import figures
 from jaxto.studies.baselines import COMPLIANCE_STIFFNESS
+from jaxto.studies.experiment_study import BOUND
 
 
 def write_runs(out, runs):
@@ -50,7 +51,8 @@ def write_runs(out, runs):
 
 def write_study(out, summaries, rows):
     """Create the folder `out` and write study.json, study_{spread}.csv per spread and replan.png (peak
-    force and success against ε at the last spread, success rate against the spread) into it.
+    and first-touch force against ε at the last spread with BOUND × the planned peak; halted, contact kept
+    and within that bound against ε; the share so against the spread) into it.
 
     summaries, rows: `experiment_study.compare`'s (summary, rows) per spread."""
     os.makedirs(out, exist_ok=True)
@@ -61,14 +63,18 @@ def write_study(out, summaries, rows):
     fig, axes = figures.subplots(1, 3, figsize=(15, 3.6))
     r, s = rows[-1], summaries[-1]
     for m, color in (("open_loop", "tab:red"), ("replan", "tab:blue")):
-        axes[0].plot(r["epsilon"], r[m]["peak_force"], "o-", ms=3, color=color, label=m.replace("_", " "))
-        axes[1].plot(r["epsilon"], r[m]["success"].astype(float), "o", ms=4, color=color, label=m.replace("_", " "))
-        axes[2].plot([q["spread"] for q in summaries], [q[m]["success_rate"] for q in summaries], "o-", color=color,
+        axes[0].plot(r["epsilon"], r[m]["peak_force"], "o-", ms=3, color=color, label=f"{m.replace('_', ' ')}: peak")
+        axes[0].plot(r["epsilon"], r[m]["first_touch_force"], "v", ms=5, mfc="none", color=color,
+                     label=f"{m.replace('_', ' ')}: first touch")
+        within = r[m]["halted"] & ~r[m]["contact_lost"] & (r[m]["peak_force"] <= BOUND * r[m]["planned_peak_force"])
+        axes[1].plot(r["epsilon"], within.astype(float), "o", ms=4, color=color, label=m.replace("_", " "))
+        axes[2].plot([q["spread"] for q in summaries], [q[m]["within_bound_rate"] for q in summaries], "o-", color=color,
                      label=m.replace("_", " "))
-    axes[0].set(xlabel="velocity-estimation error ε", ylabel="peak force [N]", yscale="log",
+    axes[0].plot(r["epsilon"], BOUND * r["replan"]["planned_peak_force"], "k--", lw=1, label=f"{BOUND:g} × planned (re-planning)")
+    axes[0].set(xlabel="velocity-estimation error ε", ylabel="force [N]", yscale="log",
                 title=f"{s['speed']:.2f} m/s, re-planning {s['replan_hz']:g} Hz")
-    axes[1].set(xlabel="velocity-estimation error ε", ylabel="success", ylim=(-0.1, 1.1))
-    axes[2].set(xlabel="spread S (ε over ±S)", ylabel="success rate", ylim=(-0.05, 1.05))
+    axes[1].set(xlabel="velocity-estimation error ε", ylabel=f"halted, peak within {BOUND:g} × planned", ylim=(-0.1, 1.1))
+    axes[2].set(xlabel="spread S (ε over ±S)", ylabel=f"share within {BOUND:g} × planned", ylim=(-0.05, 1.05))
     for ax in axes:
         ax.legend(fontsize=8)
     figures.save(fig, os.path.join(out, "replan.png"))
