@@ -9,13 +9,13 @@ closing), split exactly into
       + u·(ẏ_fit − ċ_plan) plan: the plan's tip against the fitted object (its phantom's closing speed, and
                            the tip still turning to match when the object comes early)
       + u·(ċ_plan − ċ_ref) streaming: the 200 Hz samples and the cross-fade from the plan before
-      + u·(ċ_ref − ċ)      tracking: the controller (the arm's IK and impedance; about 0 on the point)
+      + u·(ċ_ref − ċ)      tracking: the controller (the arm's impedance through Jᵀ; about 1 mm/s on the point)
 
 with ċ_plan the plan's own tip velocity at the touch (its Hermite curve through the knots, on the
-plan's clock), ċ_ref the streamed reference the controller played. The first touch's force is the
-peak over TOUCH_WINDOW from the touch; the contact stage's gains start at the latch (the sim-rate
-force on the point, the tool's 100 Hz sensor on the arm, or the sim-rate force where the arm
-latches so), `latch_delay` after the touch.
+plan's clock, and past its contact time the "touch" playback's coast), ċ_ref the row of the streamed
+reference the controller played. The first touch's force is the peak over TOUCH_WINDOW from the
+touch; the contact stage's gains start at the latch, `latch_delay` after the touch (0 when latched on
+the contact force at every step; the first 100 Hz reading over CONTACT_FORCE on the arm's sensor).
 """
 from __future__ import annotations
 
