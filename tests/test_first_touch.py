@@ -15,12 +15,12 @@ PARTS = ("estimate_speed", "plan_speed", "streaming_speed", "tracking_speed")
 @pytest.fixture(scope="module", params=["point", "arm"])
 def closed_loop(request):
     ex = experiment.Experiment("halt", robot=request.param, engine="c")
-    summary, _ = ex.run(0.66, replan=20.0, seed=0)
-    return request.param, summary
+    summary, curves = ex.run(0.66, replan=20.0, seed=0)
+    return request.param, summary, curves, ex
 
 
 def test_the_first_touch_is_within_the_bound_of_the_plan(closed_loop):
-    robot, s = closed_loop
+    robot, s = closed_loop[:2]
     touch = s["first_touch"]
     assert s["plan_status"] == "converged" and not s["diverged"]
     assert not s["contact_lost"] and s["halted"]
@@ -64,3 +64,29 @@ def test_the_touch_playback_coasts_from_the_contact_row_until_contact_is_measure
     for c, t in ((late, 0.1), (early, 0.03)):
         row = controller.row_at(np, ref, c, t, dt, coast=True)
         np.testing.assert_allclose(row.c, [0.0, 0.07 if c is late else 0.01, 0.0], atol=1e-6)   # from where the tip is
+
+
+def test_the_arm_run_is_replayed_from_the_joint_angles_it_recorded(closed_loop, tmp_path):
+    """The arm's C-engine pipeline records its joints each step: they give the Trace (object, tip by the
+    kinematics) and the experiment's keyframe strips (`jaxto experiment --robot arm --out`)."""
+    import mujoco
+
+    from jaxto.studies import render, study_keyframes
+    robot, summary, curves, ex = closed_loop
+    if robot != "arm":
+        pytest.skip("the point robot is replayed from its Trace")
+    q, tr = curves["qpos"], curves["trace"]
+    assert q.shape[:2] == tr.force.shape
+    np.testing.assert_array_equal(q[..., :3], tr.y)
+    m = ex.scene.model()
+    d, site = mujoco.MjData(m), m.site("ft").id
+    for b in range(2):
+        for k in range(0, q.shape[1], 97):     # c: the tip centre (the site) plus r along the normal (float32: |n| ± 1e-7)
+            d.qpos[:] = q[b, k]
+            mujoco.mj_kinematics(m, d)
+            assert np.linalg.norm(tr.c[b, k] - d.site_xpos[site]) == pytest.approx(ex.scene.tip_radius, abs=1e-9)
+    if not render.available():
+        pytest.skip("the render extra is not installed")
+    paths = study_keyframes.write_runs(str(tmp_path), ex.scene, ex.params, [(summary, curves)], print)
+    assert [p.rsplit("/", 1)[1] for p in paths] == ["keyframes_0.66_replan.png", "keyframes_0.66_compliance.png"]
+    assert all((tmp_path / p.rsplit("/", 1)[1]).stat().st_size > 10_000 for p in paths)

@@ -127,5 +127,6 @@ class Experiment:
                   "object": out.trace.y[0] @ u, "object_velocity": out.trace.yd[0] @ u, "ee": out.trace.c[0] @ u,
                   "object_face": out.trace.y[0] @ u + self.scene.half_size,
                   "sample_time": out.samples[0][0], "sample_object": out.samples[0][1] @ u,
-                  "trace": out.trace}     # (2, T, ...): the aware member, then compliance (the keyframes)
+                  "trace": out.trace,     # (2, T, ...): the aware member, then compliance (the keyframes)
+                  "qpos": out.qpos}       # (2, T, nq) or None: their joint positions, where recorded (the arm)
         return summary, curves

@@ -213,6 +213,7 @@ class Outcome(NamedTuple):
     refs: list                   # per member: the final Reference
     sensed: list = None          # per member: the tool's force sensor readings (time, n·f), if the robot has one
     fits: list = None            # per member: [(t_start, Estimate)] of each plan in `plans`, the fit it was planned from
+    qpos: np.ndarray = None      # (B, T, nq) the joint positions after each step, where the stepper records them (the arm's C engine)
 
 
 class Pipeline:
@@ -341,4 +342,5 @@ class Pipeline:
         trace = Trace(*(np.concatenate([p[i] for p in parts], axis=1) for i in range(5)))
         samples = [(np.asarray(t), np.asarray(y)) for t, y in samples]
         sensed = [np.asarray(r).reshape(-1, 2) for r in stepper.sensed] if hasattr(stepper, "sensed") else None
-        return Outcome(trace, (np.arange(T) + 1) * dt, samples, estimates, plans, latency, attempts, refs, sensed, fits)
+        qpos = getattr(stepper, "qpos", None)
+        return Outcome(trace, (np.arange(T) + 1) * dt, samples, estimates, plans, latency, attempts, refs, sensed, fits, qpos)

@@ -45,26 +45,29 @@ def write_methods(out, source, robot, plans, log=print, methods=render.METHODS) 
     return _write(((os.path.join(out, f"keyframes_{m}.png"), make(m), f"{source}: {m}, {robot}") for m in methods), log)
 
 
-def from_trace(scene: Scene, trace: Trace, planned_force, params, method, status="") -> render.Replay:
-    """The Replay of one rollout of the point end-effector's scene from its Trace (T rows): its joint positions
-    are the object's y and the tip's centre c − r n. planned_force: (T,) [N]."""
+def from_trace(scene, trace: Trace, planned_force, params, method, status="", qpos=None) -> render.Replay:
+    """The Replay of one rollout from its Trace (T rows) and its joint positions qpos (T, nq); None: the point
+    end-effector's, the object's y and the tip's centre c − r n. planned_force: (T,) [N]."""
     n = physics.direction_against(np.asarray(params["initial"]["velocity"], float))
-    qpos = np.concatenate([trace.y, trace.c - scene.tip_radius * n], axis=-1)
+    if qpos is None:
+        qpos = np.concatenate([trace.y, trace.c - scene.tip_radius * n], axis=-1)
     return render.Replay(scene, trace, qpos, np.asarray(planned_force, np.float64), n, scenes.workspace(params),
                          method, status)
 
 
 def write_runs(out, scene, params, runs, log=print) -> list:
     """out/keyframes_SPEED_{open_loop|replan,compliance}.png of each `Experiment.run` (summary, curves) whose
-    curves hold the run's "trace" (members: the impact-aware pipeline, then compliance-only).
+    curves hold the run's "trace" (members: the impact-aware pipeline, then compliance-only) and, where the
+    stepper records them (the arm's C engine), its joint positions "qpos".
 
-    Only the point end-effector's rollouts can be replayed from a Trace (the arm's joint angles are not
-    in it): for other scenes, and without the render extra or OpenGL, one line is logged instead."""
+    The point end-effector's rollouts are replayed from their Trace (its joints are the object's and the tip's
+    positions); the arm's need the recorded joint angles: without them (MJX), and without the render extra or
+    OpenGL, one line is logged instead."""
     if not render.available():
         log(SKIPPED)
         return []
-    if not isinstance(scene, Scene):
-        log(f"keyframes skipped: a Trace does not hold the {scene.robot}'s joint angles (jaxto render replays it)")
+    if not isinstance(scene, Scene) and any(curves.get("qpos") is None for _, curves in runs):
+        log(f"keyframes skipped: this engine does not record the {scene.robot}'s joint angles (the C engine does)")
         return []
 
     def strips():
@@ -75,8 +78,9 @@ def write_runs(out, scene, params, runs, log=print) -> list:
                 one = Trace(*(a[b] for a in tr))
                 planned = curves["planned_force"] if b == 0 else np.zeros(len(one.force))
                 method, status = ("aware", summary["plan_status"]) if b == 0 else ("compliance", "")
+                qpos = None if curves.get("qpos") is None else curves["qpos"][b]
                 yield (os.path.join(out, f"keyframes_{v:.2f}_{name}.png"),
-                       functools.partial(from_trace, scene, one, planned, params, method, status),
-                       f"experiment {v:.2f} m/s: {name.replace('_', ' ')}")
+                       functools.partial(from_trace, scene, one, planned, params, method, status, qpos),
+                       f"experiment {v:.2f} m/s: {name.replace('_', ' ')}, {scene.robot}")
 
     return _write(strips(), log)

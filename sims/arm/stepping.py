@@ -50,6 +50,7 @@ class ArmCStepper:
             self.y_start.append(np.array(q[:NQ_OBJECT], np.float64))
         self.clocks = [controller.start_clock(np, 3) for _ in self.data]
         self.sensed = [[] for _ in self.data]
+        self.recorded = []                # per advance: the joint positions (B, steps, nq) after each step (replays)
         self.work = c_engine.work_buffers(self.m)
         self.k = 0
 
@@ -66,6 +67,7 @@ class ArmCStepper:
         per, every = ticks(dt)
         B = len(self.data)
         out = [np.zeros((B, steps, NQ_OBJECT)) for _ in range(4)] + [np.zeros((B, steps))]
+        qpos = np.zeros((B, steps, m.nq))
         vel = np.zeros(6)
         for b, (d, ref) in enumerate(zip(self.data, refs)):
             n = np.asarray(ref.normal, np.float64)
@@ -86,11 +88,18 @@ class ArmCStepper:
                 mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, site, vel, 0)
                 out[0][b, j], out[1][b, j] = d.qpos[:NQ_OBJECT], d.qvel[:NQ_OBJECT]
                 out[2][b, j], out[3][b, j] = d.site_xpos[site] + r * n, vel[3:]
+                qpos[b, j] = d.qpos
                 if self.latch == "force":
                     self.clocks[b] = controller.latch(np, self.playback, ref, self.clocks[b], (k + 1) * dt, out[2][b, j],
                                                       out[4][b, j], dt)
         self.k += steps
+        self.recorded.append(qpos)
         return Trace(*out)
+
+    @property
+    def qpos(self) -> np.ndarray:
+        """(B, T, nq): every rollout's joint positions (the object's, then the arm's) after each step so far."""
+        return np.concatenate(self.recorded, axis=1) if self.recorded else np.zeros((len(self.data), 0, self.m.nq))
 
 
 class ArmMjxStepper:
