@@ -36,6 +36,15 @@ def f32_batch(refs, steps, segment):
     return jax.tree.map(lambda a: jnp.asarray(a, jnp.float32), controller.stack(refs))
 
 
+def segments(refs, steps, segment, run) -> list:
+    """Advance an MJX stepper `steps` physics steps, one compiled segment at a time, in float32: `run(batch)`
+    runs one segment of the stacked references (`f32_batch`) and returns its rows; the rows of every segment,
+    in order, each a list of float64 arrays (B, segment, ...)."""
+    batch = f32_batch(refs, steps, segment)
+    with jax.enable_x64(False):
+        return [[np.asarray(a, np.float64) for a in run(batch)] for _ in range(steps // segment)]
+
+
 def mjx_normal_force(d, normal):
     """n·f on the object from MJX's contact solution (one condim-1 pair: one constraint row)."""
     con = d._impl.contact

@@ -24,7 +24,7 @@ from sims.arm import c_engine, mjx_engine
 from sims.arm.controller import ticks
 from sims.arm.lwr import NQ_OBJECT
 from sims.quiet_mjx import mjx
-from sims.trace import Trace, c_normal_force, f32, f32_batch, mjx_normal_force
+from sims.trace import Trace, c_normal_force, f32, mjx_normal_force, segments
 
 LATCHES = ("sensor", "force")
 
@@ -157,17 +157,16 @@ class ArmMjxStepper:
 
     def advance(self, refs, steps) -> Trace:
         """refs: a list of B ArmReferences; steps: a multiple of the segment length."""
-        batch = f32_batch(refs, steps, self.segment)
-        parts = []
-        with jax.enable_x64(False):
-            for _ in range(steps // self.segment):
-                d, clock, rows, fs, read = self._seg(*self.state, batch, jnp.int32(self.k // self._per))
-                self.state = (d, clock, self.state[2])
-                j = self.k // self._per + np.arange(self.segment // self._per)
-                for b, (f, r) in enumerate(zip(np.asarray(fs, np.float64), np.asarray(read))):
-                    self.sensed[b].extend(zip(j[r] * self._per * self._dt, f[r]))
-                self.k += self.segment
-                parts.append([np.asarray(a, np.float64) for a in rows])
+        def run(batch):
+            d, clock, rows, fs, read = self._seg(*self.state, batch, jnp.int32(self.k // self._per))
+            self.state = (d, clock, self.state[2])
+            j = self.k // self._per + np.arange(self.segment // self._per)
+            for b, (f, r) in enumerate(zip(np.asarray(fs, np.float64), np.asarray(read))):
+                self.sensed[b].extend(zip(j[r] * self._per * self._dt, f[r]))
+            self.k += self.segment
+            return rows
+
+        parts = segments(refs, steps, self.segment, run)
         y, yd, c, f = (np.concatenate([p[i] for p in parts], axis=1) for i in range(4))
         before = c[:, :1] if self._last_c is None else self._last_c
         self._last_c = c[:, -1:]

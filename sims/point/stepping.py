@@ -20,7 +20,7 @@ from sims import controller, engines, friction
 from sims.controller import control
 from sims.point.mjx_engine import physics_step
 from sims.quiet_mjx import mjx
-from sims.trace import Trace, c_normal_force, f32, f32_batch
+from sims.trace import Trace, c_normal_force, f32, segments
 
 STEPPER_PLAYBACKS = ("time", "trigger", "touch")   # "progress" needs the object's start, which a segment has not
 
@@ -115,12 +115,11 @@ class MjxStepper:
 
     def advance(self, refs, steps) -> Trace:
         """refs: a list of B References; steps: a multiple of the segment length."""
-        batch = f32_batch(refs, steps, self.segment)
-        parts = []
-        with jax.enable_x64(False):
-            for _ in range(steps // self.segment):
-                d, clock, rows = self._seg(*self.state, batch, jnp.int32(self.k))
-                self.state = (d, clock)
-                self.k += self.segment
-                parts.append(rows)
-        return Trace(*(np.concatenate([np.asarray(p[i], np.float64) for p in parts], axis=1) for i in range(5)))
+        def run(batch):
+            d, clock, rows = self._seg(*self.state, batch, jnp.int32(self.k))
+            self.state = (d, clock)
+            self.k += self.segment
+            return rows
+
+        parts = segments(refs, steps, self.segment, run)
+        return Trace(*(np.concatenate([p[i] for p in parts], axis=1) for i in range(5)))
