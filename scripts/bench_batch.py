@@ -1,22 +1,26 @@
-"""A batch of `halt` tasks over ẏ_0 (one jitted call) against the same tasks solved one by one, in one run.
+"""Batched planning (one jitted, vmapped call) against the osqp planner in a process pool, in one run on one machine.
 
-    python scripts/bench_batch.py [--n 32] [--one-by-one K] [--lo 0.45] [--hi 0.85] [--lanes L] [--ipopt] [--json]
-                                  [--rounds R]               # R interleaved rounds of batch and one-by-one timings
-                                  [--set KEY=VALUE ...]      # planner options, e.g. qp_inverse=0 qp_max_iter=500
+    python scripts/bench_batch.py [--n 1024] [--qp ipm] [--pool P] [--mixed] [--scaling 1024 4096 16384]
+                                  [--grad] [--cpu K] [--rounds R] [--json FILE]
 
-The batch is `jaxto.Sweep`: vmapped L tasks at a time (--lanes; default 1 on CPU, 256 on GPU).
-Times: the cold compile of the batch (AOT) and of one jitted solve; the warm batch; K warm
-jitted solves one by one (the jax back-end; both as `jax.jit(solve)` and vmapped over one task,
-and the faster is the baseline of `throughput_vs_jax`), K warm solves by the osqp back-end (Python loop,
-its JAX derivatives on the CPU device also on a GPU machine: on the H100 machine 46 ms a task
-against 82 ms with them on the GPU), and, with --ipopt, K CasADi + IPOPT solves (expand=True; graph building not counted).  The
-one-by-one figures are extrapolated to n tasks.  Checks that every batch member converged and
-matches the one-by-one osqp solve of the same task (relative objective difference).
+Tasks: n `halt` tasks over ẏ₀ ∈ [--lo, --hi] (0.45–0.85 m/s) and, with --mixed, n tasks drawn across the
+envelope of docs (`scripts/envelope.py`: mass, speed, workspace, desired force, acceleration limit).
+The batch: `jax.jit(jax.vmap(JitPlanner.solve))` over the stacked tasks (what `Sweep` runs with
+``lanes=0``), QPs by --qp ("ipm" or "admm"); cold compile (AOT) and the median of R warm calls.
+The peer: the osqp planner one task after another in a pool of P processes (default: one a core), each
+single-threaded on the CPU and warm (built and one solve done before the clock starts), over the same tasks.
+Checks every member: converged in both, relative objective difference, α difference.
+--scaling: the halt batch at each size (cold compile, warm time, time per task).
+--grad: `vmap(grad)` of the objective in ẏ₀ over the n halt tasks (implicit differentiation), against the solve.
+--cpu K: the CPU checks: `Sweep` (its default lanes) over K halt tasks against a loop of the osqp planner
+over them in this process, and one jitted solve against the osqp planner's warm solve (medians over K tasks).
 """
 from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing as mp
+import os
 import sys
 import time
 from pathlib import Path
@@ -31,12 +35,16 @@ import jax.numpy as jnp
 
 jax.config.update("jax_enable_x64", True)
 
+from envelope import sample
+
 from jaxto.planning.jit_planner import JitPlanner
 from jaxto.planning.planner import Planner
 from jaxto.planning.sweep import Sweep
 from jaxto.problem import scenario
 
 KEY = "initial.velocity.1"
+SINGLE_THREAD = {"JAX_PLATFORMS": "cpu", "OMP_NUM_THREADS": "1",
+                 "XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"}
 
 
 class Progress(dict):
@@ -47,95 +55,194 @@ class Progress(dict):
         print(f"[bench_batch] {key} = {value}", file=sys.stderr, flush=True)
 
 
+def halt_tasks(params, n, lo, hi):
+    return [scenario.set_path(params, KEY, float(v)) for v in np.linspace(lo, hi, n)]
+
+
+def mixed_tasks(structure, n, seed=0):
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        s, p = scenario.parse(sample("halt", rng)[0])
+        if s != structure:
+            raise RuntimeError("a mixed task changed the structure")
+        out.append(p)
+    return out
+
+
+def stack(tasks):
+    return jax.tree.map(lambda *v: jnp.stack([jnp.asarray(x) for x in v]), *tasks)
+
+
+def timed(fn, arg, rounds):
+    ts = []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        out = jax.block_until_ready(fn(arg))
+        ts.append(time.perf_counter() - t0)
+    return out, float(np.median(ts))
+
+
+# --- the osqp planner in a process pool -------------------------------------------------------------
+_WORKER = {}
+
+
+def _init(name, barrier):
+    structure, params = scenario.load(name)
+    _WORKER["planner"], _WORKER["stages"] = Planner(structure, params), structure.stages
+    _WORKER["planner"].solve(params)
+    barrier.wait()
+
+
+def _solve(task):
+    plan = _WORKER["planner"].solve(jax.tree.map(jnp.asarray, task))
+    return plan.status, plan.objective, [plan.alpha[s] for s in _WORKER["stages"]]
+
+
+class OsqpPool:
+    """`processes` warm workers of the osqp planner, each single-threaded on the CPU (a context manager)."""
+
+    def __init__(self, name, processes):
+        ctx = mp.get_context("spawn")
+        barrier = ctx.Barrier(processes + 1)
+        saved = {k: os.environ.get(k) for k in SINGLE_THREAD}
+        os.environ.update(SINGLE_THREAD)                 # the children's environment, fixed at their start
+        try:
+            self.pool = ctx.Pool(processes, initializer=_init, initargs=(name, barrier))
+        finally:
+            for k, v in saved.items():
+                os.environ.pop(k, None) if v is None else os.environ.__setitem__(k, v)
+        barrier.wait()
+        self.processes = processes
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.pool.terminate()
+
+    def __call__(self, tasks):
+        """(seconds, [(status, objective, α per stage)]) over tasks."""
+        host = [jax.tree.map(np.asarray, t) for t in tasks]
+        t0 = time.perf_counter()
+        res = self.pool.map(_solve, host, chunksize=max(1, len(host) // (4 * self.processes)))
+        return time.perf_counter() - t0, res
+
+
+def compare(sol, ref) -> dict:
+    status = sol.status_names
+    ok = [i for i, r in enumerate(ref) if r[0] == "converged" and status[i] == "converged"]
+    obj = np.asarray(sol.objective)
+    alpha = np.asarray(sol.alpha)
+    rel = [abs(obj[i] - ref[i][1]) / abs(ref[i][1]) for i in ok]
+    da = [float(np.max(np.abs(alpha[i] - np.asarray(ref[i][2])))) for i in ok]
+    return {"batch_converged": status.count("converged"), "pool_converged": sum(r[0] == "converged" for r in ref),
+            "both_converged": len(ok), "max_rel_objective": max(rel, default=None), "max_abs_alpha": max(da, default=None),
+            "max_violation": float(np.max(np.asarray(sol.constraint_violation)[ok], initial=0.0))}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenario", default="halt")
-    ap.add_argument("--n", type=int, default=32)
-    ap.add_argument("--one-by-one", type=int, default=None, metavar="K")
+    ap.add_argument("--n", type=int, default=1024)
     ap.add_argument("--lo", type=float, default=0.45)
     ap.add_argument("--hi", type=float, default=0.85)
-    ap.add_argument("--ipopt", action="store_true")
-    ap.add_argument("--rounds", type=int, default=1, help="batch and one-by-one timings, interleaved (medians)")
-    ap.add_argument("--lanes", type=int, default=None, help="Sweep lanes (default: 1 on CPU, 256 on GPU; 0: all)")
-    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="planner options (solvers.sqp_jax.DEFAULTS)")
-    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--qp", default="ipm", choices=("ipm", "admm"))
+    ap.add_argument("--pool", type=int, default=None, metavar="P", help="osqp pool processes (default: one a core; 0: none)")
+    ap.add_argument("--mixed", action="store_true")
+    ap.add_argument("--scaling", type=int, nargs="*", default=[])
+    ap.add_argument("--grad", action="store_true")
+    ap.add_argument("--cpu", type=int, default=0, metavar="K")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--json", default=None, metavar="FILE")
     a = ap.parse_args(argv)
-    k = min(a.n, a.one_by_one or a.n)
-    values = np.linspace(a.lo, a.hi, a.n)
-    pick = np.linspace(0, a.n - 1, k).round().astype(int)
-    structure, params = scenario.load(a.scenario)
-    out = Progress(device=str(jax.devices()[0]), device_kind=jax.devices()[0].device_kind, n=a.n,
-                   one_by_one_sample=k, options=a.set)
-
-    options = {key: float(v) if "." in v or "e" in v else int(v) for key, v in (o.split("=") for o in a.set)}
-    jp = JitPlanner(structure, params, options)
-    sweep = Sweep(jp, params, KEY, lanes=a.lanes)
-    out["lanes"] = sweep.lanes
-    out["compile_batch_s"] = sweep.compile(a.n)
-    sweep(values)                                            # first execution (allocations)
-    single = jax.jit(jp.solve)
+    structure, params = scenario.load("halt")
+    dev = jax.devices()[0]
+    out = Progress(device=str(dev), device_kind=dev.device_kind, cpu_cores=os.cpu_count(), n=a.n, qp=a.qp)
+    processes = os.cpu_count() if a.pool is None else a.pool
     t0 = time.perf_counter()
-    single = single.lower(params).compile()
-    out["compile_single_s"] = time.perf_counter() - t0
-    # the same solve vmapped over one task: on a GPU XLA compiles a batch of one differently (on the
-    # H200 one QP took 0.95 s this way against 0.54 s a member at 16 lanes), so the faster of the two
-    # is the one-by-one baseline
-    one = jax.jit(jax.vmap(jp.solve)).lower(jax.tree.map(lambda x: x[None], params)).compile()
-    tasks = [scenario.set_path(params, KEY, float(values[i])) for i in pick]
-    stacked = [jax.tree.map(lambda x: jnp.asarray(x)[None], q) for q in tasks]
-    jax.block_until_ready((single(tasks[0]), one(stacked[0])))
-
-    def one_by_one(fn, qs):
-        t0 = time.perf_counter()
-        for q in qs:
-            jax.block_until_ready(fn(q))
-        return (time.perf_counter() - t0) * a.n / k
-
-    times = {"batch": [], "single": [], "vmap1": []}
-    for _ in range(a.rounds):                # interleaved, so that the machine's drift reaches all alike
-        sol, t = sweep(values)
-        times["batch"].append(t)
-        times["single"].append(one_by_one(single, tasks))
-        times["vmap1"].append(one_by_one(one, stacked))
-    med = {key: float(np.median(v)) for key, v in times.items()}
-    out["batch_s"], out["jax_one_by_one_s"], out["jax_one_by_one_vmap1_s"] = med["batch"], med["single"], med["vmap1"]
-    out["batch_converged"] = sum(s == "converged" for s in sol.status_names)
-
-    cpu = jax.devices("cpu")[0]        # the osqp back-end's derivatives on the CPU, where its users run them
-    with jax.default_device(cpu):
-        planner = Planner(structure, jax.device_put(params, cpu))
-        planner.solve(jax.device_put(tasks[0], cpu))
-        t0 = time.perf_counter()
-        ref = [planner.solve(jax.device_put(q, cpu)) for q in tasks]
-        out["osqp_one_by_one_s"] = (time.perf_counter() - t0) * a.n / k
-    obj = np.asarray(sol.objective)
-    rel = [abs(obj[i] - r.objective) / abs(r.objective) for i, r in zip(pick, ref) if r.status == "converged"]
-    out["max_rel_objective_vs_osqp"] = float(max(rel)) if rel else None
-    out["osqp_converged_in_sample"] = sum(r.status == "converged" for r in ref)
-
-    if a.ipopt:
-        import casadi_peer
-        raw = scenario.read(a.scenario)
-        total = 0.0
-        for i in pick:
-            raw["initial"]["velocity"][1] = float(values[i])
-            peer = casadi_peer.build(raw, expand=True)
+    jp = JitPlanner(structure, params, {"qp": a.qp})
+    out["build_s"] = time.perf_counter() - t0
+    batch = jax.jit(jax.vmap(jp.solve))
+    sets = {"halt": halt_tasks(params, a.n, a.lo, a.hi)}
+    if a.mixed:
+        sets["mixed"] = mixed_tasks(structure, a.n)
+    if a.n:
+        pool = OsqpPool("halt", processes) if processes else None
+        for name, tasks in sets.items():
+            arg = stack(tasks)
             t0 = time.perf_counter()
-            peer.solve()
-            total += time.perf_counter() - t0
-        out["ipopt_one_by_one_s"] = total * a.n / k
-    out["jax_one_by_one_best_s"] = min(out["jax_one_by_one_s"], out["jax_one_by_one_vmap1_s"])
-    baselines = {"jax": out["jax_one_by_one_best_s"], "osqp": out["osqp_one_by_one_s"],
-                 "ipopt": out.get("ipopt_one_by_one_s")}
-    for name, base in baselines.items():
-        if base is not None:
-            out[f"throughput_vs_{name}"] = base / out["batch_s"]
+            fn = batch.lower(arg).compile()
+            out[f"{name}_compile_s"] = time.perf_counter() - t0
+            sol, out[f"{name}_batch_s"] = timed(fn, arg, a.rounds)
+            out[f"{name}_iterations_max"] = int(np.max(np.asarray(sol.iterations)))
+            if pool:
+                out[f"{name}_pool_s"], ref = pool(tasks)
+                out[f"{name}_pool_processes"] = processes
+                out[f"{name}_batch_vs_pool"] = out[f"{name}_pool_s"] / out[f"{name}_batch_s"]
+                out[f"{name}_check"] = compare(sol, ref)
+            else:
+                out[f"{name}_batch_converged"] = sol.status_names.count("converged")
+        if pool:
+            pool.__exit__()
+    for n in a.scaling:
+        arg = stack(halt_tasks(params, n, a.lo, a.hi))
+        try:
+            t0 = time.perf_counter()
+            fn = batch.lower(arg).compile()
+            c = time.perf_counter() - t0
+            sol, t = timed(fn, arg, a.rounds)
+            out[f"scaling_{n}"] = {"compile_s": c, "batch_s": t, "per_task_ms": 1e3 * t / n,
+                                   "converged": sol.status_names.count("converged")}
+        except Exception as e:                   # out of memory at the largest sizes: say so, go on
+            out[f"scaling_{n}"] = {"error": f"{type(e).__name__}: {str(e)[:300]}"}
+        del arg
+    if a.grad and a.n:
+        v = jnp.linspace(a.lo, a.hi, a.n)
+        g = jax.jit(jax.vmap(jax.grad(lambda x: jp.solve(scenario.set_path(params, KEY, x)).objective)))
+        t0 = time.perf_counter()
+        gfn = g.lower(v).compile()
+        out["grad_compile_s"] = time.perf_counter() - t0
+        gv, out["grad_batch_s"] = timed(gfn, v, a.rounds)
+        out["grad_finite"] = int(np.sum(np.isfinite(np.asarray(gv))))
+        if "halt_batch_s" in out:
+            out["grad_vs_solve"] = out["grad_batch_s"] / out["halt_batch_s"]
+    if a.cpu:
+        cpu_checks(out, structure, params, a)
     if a.json:
-        print(json.dumps(out))
-    else:
-        for key, v in out.items():
-            print(f"{key:>28}: {v:.4g}" if isinstance(v, float) else f"{key:>28}: {v}")
+        Path(a.json).write_text(json.dumps(out, indent=1))
     return 0
+
+
+def cpu_checks(out, structure, params, a):
+    """Sweep over K tasks against the osqp loop; one jitted solve against the osqp warm solve."""
+    values = np.linspace(a.lo, a.hi, a.cpu)
+    tasks = halt_tasks(params, a.cpu, a.lo, a.hi)
+    sweep = Sweep(JitPlanner.for_structure(structure, params), params, KEY)
+    out["cpu_sweep_compile_s"] = sweep.compile(len(values))
+    sweep(values)
+    planner = Planner(structure, params)
+    planner.solve(params)
+    single = jax.jit(sweep.planner.solve).lower(params).compile()
+    jax.block_until_ready(single(params))
+    ts, tl, t1, to = [], [], [], []
+    for _ in range(a.rounds):              # interleaved, so that the machine's drift reaches all alike
+        sol, t = sweep(values)
+        ts.append(t)
+        t0 = time.perf_counter()
+        ref = [planner.solve(q) for q in tasks]
+        tl.append(time.perf_counter() - t0)
+        for q in tasks:
+            t0 = time.perf_counter()
+            jax.block_until_ready(single(q))
+            t1.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            planner.solve(q)
+            to.append(time.perf_counter() - t0)
+    out["cpu_sweep_s"], out["cpu_osqp_loop_s"] = float(np.median(ts)), float(np.median(tl))
+    out["cpu_sweep_vs_osqp_loop"] = out["cpu_osqp_loop_s"] / out["cpu_sweep_s"]
+    out["cpu_single_ms"], out["cpu_osqp_warm_ms"] = 1e3 * float(np.median(t1)), 1e3 * float(np.median(to))
+    out["cpu_single_vs_osqp"] = out["cpu_osqp_warm_ms"] / out["cpu_single_ms"]
+    out["cpu_sweep_check"] = compare(sol, [(r.status, r.objective, [r.alpha[s] for s in structure.stages]) for r in ref])
 
 
 if __name__ == "__main__":

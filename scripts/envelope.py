@@ -23,8 +23,6 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-import casadi_peer
-
 from jaxto.planning.planner import Planner
 from jaxto.problem import scenario
 
@@ -54,6 +52,8 @@ def sample(name: str, rng) -> tuple[dict, dict]:
 
 
 def run_scenario(name: str, n: int, seed: int, options=None) -> list[dict]:
+    import casadi_peer  # the peer only here: `sample` serves machines without CasADi
+
     rng = np.random.default_rng(seed)
     planner = None
     rows = []

@@ -12,15 +12,16 @@ from solvers.sqp import SQP
 
 
 def solve(objective, x0, *, eq=None, ineq=None, lower=None, upper=None, params=None, options=None) -> Result:
-    """Solve the NLP from x0 by SQP.  options: ``scale`` (typical |x|, default 1), ``qp`` ("osqp", or
-    "jax": the whole solve jitted, QPs by OSQP's ADMM in JAX), ``max_iterations``,
+    """Solve the NLP from x0 by SQP.  options: ``scale`` (typical |x|, default 1), ``qp`` ("osqp";
+    "jax": the whole solve jitted, QPs by OSQP's ADMM in JAX; "ipm": jitted, QPs by an interior-point
+    method in JAX), ``max_iterations``,
     ``feasibility_tol``, ``stationarity_tol``, ``verbose``, ``row_labels`` ({"eq", "ineq",
     "bounds"} → a group name per row: a failed osqp solve names the group it could not satisfy in
     ``info["blocking"]``)."""
     options = dict(options or {})
     qp = options.pop("qp", "osqp")
-    if qp not in ("osqp", "jax"):
-        raise ValueError(f"options['qp']: unknown QP back-end {qp!r} (available: 'osqp', 'jax')")
+    if qp not in ("osqp", "jax", "ipm"):
+        raise ValueError(f"options['qp']: unknown QP back-end {qp!r} (available: 'osqp', 'jax', 'ipm')")
     x0 = jnp.asarray(x0, dtype=jnp.float64)
     if x0.ndim != 1:
         raise ValueError(f"x0: expected a 1-D array, got shape {x0.shape}")
@@ -33,13 +34,13 @@ def solve(objective, x0, *, eq=None, ineq=None, lower=None, upper=None, params=N
     if np.any(scale <= 0) or not np.all(np.isfinite(scale)):
         raise ValueError("options['scale']: must be finite and positive")
     nlp = ScaledNLP(objective, eq, ineq, n, params, scale, x0)
-    if qp == "jax":
-        return run_jax(nlp, x0, lower, upper, params, options)
+    if qp != "osqp":
+        return run_jax(nlp, x0, lower, upper, params, {**options, "qp": "admm" if qp == "jax" else "ipm"})
     return run(SQP(nlp, lower, upper, params, options), x0)
 
 
 def run_jax(nlp, x0, lower, upper, params, options=None) -> Result:
-    """The whole SQP as one jitted function (QPs by OSQP's ADMM in JAX); the same Result."""
+    """The whole SQP as one jitted function (QPs by ``options["qp"]``: "admm" or "ipm"); the same Result."""
     from solvers.sqp_jax import JaxSQP  # the JAX SQP loads only where it is asked for
     bounded = np.flatnonzero(np.isfinite(lower) | np.isfinite(upper))
     sqp = JaxSQP(nlp, bounded, options={k: v for k, v in (options or {}).items() if k != "verbose"})

@@ -3,7 +3,10 @@
 The same method as `solvers.sqp` (see there), traced instead of driven from Python, so that
 `jax.jit`, `jax.vmap` and user code can call a whole solve.  Each iteration:
   1. the exact-Hessian QP on the previous working set (`ExactStep`); when that set no longer
-     holds, ADMM on the convexified QP (H + δI) guesses a new set and the exact step refines it;
+     holds, a QP solver guesses a new set and the exact step refines it: option ``qp`` "admm"
+     (`solvers.qp_jax`, ADMM on the convexified QP H + δI, thousands of iterations) or "ipm"
+     (`solvers.qp_ipm`, an interior-point method on H + δI with δ the least shift that makes H
+     positive definite on the equalities' null space, ≈ 10–25 iterations);
   2. an l1-merit backtracking line search with a second-order correction; a step that is no
      descent direction falls back on the convexified QP's own (polished) step;
   3. an infeasible QP switches to the elastic QP (ADMM with the l1 penalty's prox);
@@ -22,15 +25,18 @@ from solvers.coo import COO
 from solvers.exact_step import ExactStep, factor_ladder
 from solvers.kkt_block import BlockKKT
 from solvers.kkt_dense import DenseKKT
+from solvers.qp_ipm import IPMQP, equality_weights
 from solvers.qp_jax import FAILED as FAILED_QP
-from solvers.qp_jax import INFEASIBLE, JaxQP
+from solvers.qp_jax import INFEASIBLE, SOLVED, JaxQP
 from solvers.result import STATUSES
 
 CONVERGED, NLP_INFEASIBLE, MAX_ITERATIONS, FAILED = (STATUSES.index(s) for s in STATUSES)
 DEFAULTS = dict(max_iterations=200, feasibility_tol=1e-8, stationarity_tol=1e-6, complementarity_tol=1e-6,
                 armijo=1e-4, max_backtracks=12, nu_max=1e8, stall_iterations=6,
                 qp_eps=1e-5, qp_max_iter=1000, qp_scaling=10,
-                qp_inverse=None)     # ADMM by an explicit M⁻¹ (see qp_jax); None: on a GPU, not on the CPU
+                qp_inverse=None,     # ADMM by an explicit M⁻¹ (see qp_jax); None: on a GPU, not on the CPU
+                qp="admm", ipm_eps=1e-9, ipm_max_iter=40)
+QP_METHODS = ("admm", "ipm")
 
 
 class State(NamedTuple):
@@ -76,6 +82,8 @@ class JaxSQP:
 
     def __init__(self, nlp, bounded, blocks=None, options=None):
         self.o = {**DEFAULTS, **(options or {})}
+        if self.o["qp"] not in QP_METHODS:
+            raise ValueError(f"options['qp']: unknown QP method {self.o['qp']!r} (available: {', '.join(QP_METHODS)})")
         self.nlp = nlp
         n, me, mi = nlp.n, nlp.m_eq, nlp.m_in
         self.bounded = np.asarray(bounded, dtype=int)
@@ -93,6 +101,8 @@ class JaxSQP:
         self.qp = JaxQP(self.H, self.A, self.kkt, eps_abs=self.o["qp_eps"], eps_rel=self.o["qp_eps"],
                         eps_pinf=1e-5, eps_dinf=1e-5, max_iter=self.o["qp_max_iter"], polish=False,
                         scaling=self.o["qp_scaling"], inverse=self.inverse)
+        self.ipm = IPMQP(self.kkt, eps=self.o["ipm_eps"], max_iter=self.o["ipm_max_iter"])
+        self._qp = self._qp_ipm if self.o["qp"] == "ipm" else self._qp_admm
         self.exact = ExactStep(self.kkt, np.arange(self.m) < me)
         self._hdiag = jnp.asarray(nlp.h.rows == nlp.h.cols, dtype=float)
 
@@ -143,12 +153,9 @@ class JaxSQP:
         def body(c):
             k, upper, lower, _, x, y, qst, qx, qy, delta_c, delta_e, _ = c
             run_qp = k >= 1
-            _, delta_c, _ = factor_ladder(self.kkt, ops, jnp.zeros(m), delta_c, active=run_qp & (k == 1))
-            sol = self.qp.solve(d["h"] + delta_c * self._hdiag, d["g"], a, l, u, qx, qy,
-                                penalty=jnp.where(k == 2, st.nu, jnp.inf), active=run_qp)
+            sol, delta_c, infeasible = self._qp(k, ops, d, a, l, u, qx, qy, delta_c, st.nu)
             upper, lower = jax.tree_util.tree_map(lambda g_, w_: jnp.where(k == 1, g_, w_),
                                                   self.exact.guess(ops, l, u, sol.x, sol.y), (upper, lower))
-            infeasible = (k == 1) & (sol.status == INFEASIBLE)
             ex = self.exact(ops, d["g"], l, u, upper, lower, delta_e,
                             active=(k == 0) | ((k == 1) & ~infeasible & ~st.force_convex), floor=st.damp)
             x = jnp.where(ex.ok, ex.dx, jnp.where(run_qp, sol.x, x))
@@ -167,6 +174,23 @@ class JaxSQP:
         k, upper, lower, exact, x, y, qst, qx, qy, delta_c, delta_e, _ = jax.lax.while_loop(cond, body, init)
         ok = jnp.all(jnp.isfinite(x)) & (exact | (qst != FAILED_QP))
         return Step(x, y, upper, lower, exact, k == 2, ok, qx, qy, delta_c, delta_e)
+
+    def _qp_admm(self, k, ops, d, a, l, u, qx, qy, delta_c, nu):
+        """(solution, δ, infeasible): attempt 1 ADMM on H + δI, attempt 2 the elastic QP (penalty ν)."""
+        _, delta_c, _ = factor_ladder(self.kkt, ops, jnp.zeros(self.m), delta_c, active=k == 1)
+        sol = self.qp.solve(d["h"] + delta_c * self._hdiag, d["g"], a, l, u, qx, qy,
+                            penalty=jnp.where(k == 2, nu, jnp.inf), active=k >= 1)
+        return sol, delta_c, (k == 1) & (sol.status == INFEASIBLE)
+
+    def _qp_ipm(self, k, ops, d, a, l, u, qx, qy, delta_c, nu):
+        """(solution, δ, infeasible): attempt 1 the interior-point QP, attempt 2 (when that did not
+        converge) the elastic QP by ADMM on H + δI, δ making H positive definite."""
+        _, delta_c, _ = factor_ladder(self.kkt, ops, equality_weights(l, u), delta_c, active=k == 1)
+        sol = self.ipm.solve(ops, delta_c, d["g"], l, u, active=k == 1)
+        _, delta_a, _ = factor_ladder(self.kkt, ops, jnp.zeros(self.m), delta_c, active=k == 2)
+        el = self.qp.solve(d["h"] + delta_a * self._hdiag, d["g"], a, l, u, qx, qy, penalty=nu, active=k == 2)
+        sol = jax.tree_util.tree_map(lambda p, e: jnp.where(k == 1, p, e), sol, el)
+        return sol, delta_c, (k == 1) & (sol.status != SOLVED)
 
     # --- globalisation --------------------------------------------------------------------------
     def _line_search(self, st, stp: Step, ops, l, u, params, lo, hi):
