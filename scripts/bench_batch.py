@@ -12,8 +12,9 @@ single-threaded on the CPU and warm (built and one solve done before the clock s
 Checks every member: converged in both, relative objective difference, α difference.
 --scaling: the halt batch at each size (cold compile, warm time, time per task).
 --grad: `vmap(grad)` of the objective in ẏ₀ over the n halt tasks (implicit differentiation), against the solve.
---cpu K: the CPU checks: `Sweep` (its default lanes) over K halt tasks against a loop of the osqp planner
-over them in this process, and one jitted solve against the osqp planner's warm solve (medians over K tasks).
+--cpu K: the CPU checks over K halt tasks in this process: `jaxto sweep`'s CPU default (the osqp planner task
+after task, hot-started) and the batch (`Sweep`, 1 lane) against a plain loop of the osqp planner, and one
+jitted solve against the osqp planner's warm solve (medians over K tasks).
 """
 from __future__ import annotations
 
@@ -39,7 +40,7 @@ from envelope import sample
 
 from jaxto.planning.jit_planner import JitPlanner
 from jaxto.planning.planner import Planner
-from jaxto.planning.sweep import Sweep
+from jaxto.planning.sweep import Sweep, one_by_one
 from jaxto.problem import scenario
 
 KEY = "initial.velocity.1"
@@ -214,35 +215,41 @@ def main(argv=None):
 
 
 def cpu_checks(out, structure, params, a):
-    """Sweep over K tasks against the osqp loop; one jitted solve against the osqp warm solve."""
+    """`jaxto sweep`'s CPU default (the osqp planner task after task, hot-started) and the batch (`Sweep`,
+    QPs by --qp, 1 lane) over K tasks against a loop of the osqp planner; one jitted solve against the
+    osqp planner's warm solve.  Interleaved rounds, medians."""
     values = np.linspace(a.lo, a.hi, a.cpu)
     tasks = halt_tasks(params, a.cpu, a.lo, a.hi)
-    sweep = Sweep(JitPlanner.for_structure(structure, params), params, KEY)
-    out["cpu_sweep_compile_s"] = sweep.compile(len(values))
+    sweep = Sweep(JitPlanner.for_structure(structure, params, {"qp": a.qp}), params, KEY)
+    out["cpu_batch_compile_s"] = sweep.compile(len(values))
     sweep(values)
-    planner = Planner(structure, params)
+    planner, looped = Planner(structure, params), Planner(structure, params)
     planner.solve(params)
+    looped.solve(params)
     single = jax.jit(sweep.planner.solve).lower(params).compile()
     jax.block_until_ready(single(params))
-    ts, tl, t1, to = [], [], [], []
+    t = {k: [] for k in ("batch", "default", "loop", "single", "warm")}
     for _ in range(a.rounds):              # interleaved, so that the machine's drift reaches all alike
-        sol, t = sweep(values)
-        ts.append(t)
+        sol, s = sweep(values)
+        t["batch"].append(s)
+        t["default"].append(one_by_one(looped, params, KEY, values)[1])
         t0 = time.perf_counter()
         ref = [planner.solve(q) for q in tasks]
-        tl.append(time.perf_counter() - t0)
+        t["loop"].append(time.perf_counter() - t0)
         for q in tasks:
             t0 = time.perf_counter()
             jax.block_until_ready(single(q))
-            t1.append(time.perf_counter() - t0)
+            t["single"].append(time.perf_counter() - t0)
             t0 = time.perf_counter()
             planner.solve(q)
-            to.append(time.perf_counter() - t0)
-    out["cpu_sweep_s"], out["cpu_osqp_loop_s"] = float(np.median(ts)), float(np.median(tl))
-    out["cpu_sweep_vs_osqp_loop"] = out["cpu_osqp_loop_s"] / out["cpu_sweep_s"]
-    out["cpu_single_ms"], out["cpu_osqp_warm_ms"] = 1e3 * float(np.median(t1)), 1e3 * float(np.median(to))
-    out["cpu_single_vs_osqp"] = out["cpu_osqp_warm_ms"] / out["cpu_single_ms"]
-    out["cpu_sweep_check"] = compare(sol, [(r.status, r.objective, [r.alpha[s] for s in structure.stages]) for r in ref])
+            t["warm"].append(time.perf_counter() - t0)
+    med = {k: float(np.median(v)) for k, v in t.items()}
+    out["cpu_osqp_loop_s"], out["cpu_sweep_default_s"], out["cpu_batch_s"] = med["loop"], med["default"], med["batch"]
+    out["cpu_sweep_default_vs_osqp_loop"] = med["loop"] / med["default"]
+    out["cpu_batch_vs_osqp_loop"] = med["loop"] / med["batch"]
+    out["cpu_single_ms"], out["cpu_osqp_warm_ms"] = 1e3 * med["single"], 1e3 * med["warm"]
+    out["cpu_single_vs_osqp"] = med["warm"] / med["single"]
+    out["cpu_batch_check"] = compare(sol, [(r.status, r.objective, [r.alpha[s] for s in structure.stages]) for r in ref])
 
 
 if __name__ == "__main__":

@@ -37,10 +37,15 @@ def test_hs_problem(solve, p):
 JAX_SUBSET = [p for p in PROBLEMS if p.name in ("hs7", "hs21", "hs43", "hs71", "hs100")]
 
 
-@pytest.mark.parametrize("p", JAX_SUBSET + list(INFEASIBLE_PROBLEMS[:1]), ids=_ids(JAX_SUBSET + list(INFEASIBLE_PROBLEMS[:1])))
-def test_jax_backend(solve, p):
-    """The whole SQP jitted, QPs by OSQP's ADMM in JAX: the same statuses and optima."""
-    res = solve(p.objective, p.x0, eq=p.eq, ineq=p.ineq, lower=p.lower, upper=p.upper, options={"qp": "jax"})
+JAX_CASES = ([("jax", p) for p in JAX_SUBSET + list(INFEASIBLE_PROBLEMS[:1])]
+             + [("ipm", p) for p in JAX_SUBSET if p.name in ("hs71", "hs100")] + [("ipm", INFEASIBLE_PROBLEMS[0])])
+
+
+@pytest.mark.parametrize("qp, p", JAX_CASES, ids=[f"{qp}-{p.name}" for qp, p in JAX_CASES])
+def test_jax_backend(solve, qp, p):
+    """The whole SQP jitted, QPs by OSQP's ADMM ("jax") or the interior-point method ("ipm") in JAX:
+    the same statuses and optima."""
+    res = solve(p.objective, p.x0, eq=p.eq, ineq=p.ineq, lower=p.lower, upper=p.upper, options={"qp": qp})
     if p in INFEASIBLE_PROBLEMS:
         assert res.status == "infeasible", res.status
         return

@@ -1,4 +1,5 @@
-"""`jaxto sweep`: one jitted vmapped call, its JSON contract, the compilation cache, bad input."""
+"""`jaxto sweep`: one jitted vmapped call (or, on a CPU by default, the osqp planner task after task), its JSON
+contract, the compilation cache, bad input."""
 import json
 import os
 import subprocess
@@ -20,7 +21,7 @@ def test_sweep_json_matches_one_by_one_osqp_solves(tmp_path, halt):
     cache = tmp_path / "cache"
     png = tmp_path / "sweep.png"
     r = run("sweep", "halt", "--param", "initial.velocity.1", "--values", "0.55:0.75:2", "--json",
-            "--lanes", "2", "--plot", str(png), cache=cache)         # vmapped (CPU default: mapped)
+            "--lanes", "2", "--plot", str(png), cache=cache)         # vmapped, QPs by the IPM
     assert r.returncode == 0, r.stderr[-2000:]
     out = json.loads(r.stdout.strip().splitlines()[-1])
     for key in ("values", "status", "objective", "alpha", "contact_duration", "peak_force", "seconds", "devices"):
@@ -35,6 +36,19 @@ def test_sweep_json_matches_one_by_one_osqp_solves(tmp_path, halt):
     assert out["alpha"]["-1"][1] > out["alpha"]["-1"][0]          # a faster object: a stiffer halt
     assert png.stat().st_size > 1000
     assert any(cache.iterdir())                                   # the persistent compilation cache
+
+
+def test_sweep_on_a_cpu_by_default_loops_the_osqp_planner(tmp_path, halt):
+    """No --lanes on a CPU: the osqp planner task after task (faster there than the batch), same JSON."""
+    r = run("sweep", "halt", "--param", "initial.velocity.1", "--values", "0.55:0.75:2", "--json", cache=tmp_path)
+    assert r.returncode == 0, r.stderr[-2000:]
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert out["status"] == ["converged"] * 2 and out["devices"]
+    planner, params, _ = halt
+    for i, v in enumerate(out["values"]):
+        ref = planner.solve(scenario.set_path(params, "initial.velocity.1", v))
+        assert abs(out["objective"][i] - ref.objective) <= 1e-9 * abs(ref.objective)
+        assert abs(out["peak_force"][i] - ref.peak_force) <= 1e-6
 
 
 def test_sweep_bad_input_exits_2(tmp_path):

@@ -1,13 +1,16 @@
 """`jaxto sweep FILE_OR_NAME --param KEY --values START:STOP:COUNT [--devices N|all] [--json] [--plot OUT.png]`.
 
-One jitted planner call solves every value (QPs by OSQP's ADMM in JAX), the batch sharded over the
-devices and, on each, vmapped ``--lanes`` tasks at a time (default: 1 on CPUs, 256 on GPUs).
-``seconds`` is the warm wall time of that batch, ``compile_seconds`` the compilation before it,
-``devices`` the devices it ran on.
+On a GPU (or with ``--lanes`` or ``--devices``) one jitted planner call solves every value (the jitted SQP,
+QPs by the interior-point method), the batch sharded over the devices and, on each, vmapped ``--lanes``
+tasks at a time (default: 256 on GPUs, 1 on CPUs).  On a CPU, by default, the osqp planner
+solves the values one after another, each hot-started by the last: faster there than the batch
+(docs/benchmarks.md).  ``seconds`` is the warm wall time of the batch (of the loop), ``compile_seconds``
+the compilation before it (the planner's build and first solve), ``devices`` the devices it ran on.
 """
 from __future__ import annotations
 
 import json
+import time
 
 from jaxto.cli.exit_codes import EXIT_NOT_CONVERGED, EXIT_OK
 
@@ -21,8 +24,8 @@ def add_arguments(p):
     p.add_argument("--values", required=True, metavar="START:STOP:COUNT")
     p.add_argument("--devices", metavar="N|all", help="shard the batch over N devices or all (default 1); "
                    "several hosts: see README, Scale-out")
-    p.add_argument("--lanes", type=int, metavar="L", help="tasks vmapped in lockstep per device; 0: all "
-                   "(default 1 on CPU, where lockstep costs more than it saves; 256 on GPU)")
+    p.add_argument("--lanes", type=int, metavar="L", help="the batch, L tasks vmapped in lockstep per device; 0: all "
+                   "(default on GPU: 256; on CPU, no batch: the osqp planner task after task, faster there)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="OUT.png", help="α, contact duration and peak force against the value")
 
@@ -42,11 +45,22 @@ def run(args) -> int:
     if args.param == "object.rolling_friction":                  # a sweep into friction needs its derivatives
         structure = scenario.with_friction(structure)
     check_request(structure, params, args.param, values, args.lanes)   # before the planner's build
-    planner = JitPlanner.for_structure(structure, params)
-    sweep = Sweep(planner, params, args.param, args.devices, args.lanes)
-    compile_seconds = sweep.compile(len(values))
-    sol, seconds = sweep(values)
-    result = summary(structure, values, sol, seconds, compile_seconds, sweep.devices)
+    if args.lanes is None and args.devices is None and jax.devices()[0].platform == "cpu":
+        from jaxto.planning.planner import Planner
+        from jaxto.planning.sweep import one_by_one
+        t0 = time.perf_counter()
+        planner = Planner(structure, params)
+        planner.solve(params)                                     # the first solve compiles its derivatives
+        compile_seconds = time.perf_counter() - t0
+        sol, seconds = one_by_one(planner, params, args.param, values)
+        devices = sharding.names(sharding.mesh(None))
+    else:
+        sweep = Sweep(JitPlanner.for_structure(structure, params, {"qp": "ipm"}), params, args.param,
+                      args.devices, args.lanes)
+        compile_seconds = sweep.compile(len(values))
+        sol, seconds = sweep(values)
+        devices = sweep.devices
+    result = summary(structure, values, sol, seconds, compile_seconds, devices)
     if jax.process_index() == 0:                                  # several hosts: the first one reports
         report(args, values, result)
     return EXIT_OK if all(s == "converged" for s in result["status"]) else EXIT_NOT_CONVERGED

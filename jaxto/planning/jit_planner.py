@@ -8,8 +8,9 @@ Built once per static structure (modes, knots, dimension, method): the derivativ
 their colourings (`jaxto.planning.builds`, shared with `Planner`), and the block-banded KKT layout
 over knots.  `JitPlanner.for_structure` keeps one planner per structure, options and reference
 task in the process, so that a second one neither builds nor compiles again.  `solve` runs the SQP of
-`solvers.sqp_jax` (a `lax.while_loop`, QPs by OSQP's ADMM in JAX); in a vmapped batch the
-converged members keep their values while the others iterate.  `plan(params)` wraps a jitted
+`solvers.sqp_jax` (a `lax.while_loop`, QPs by OSQP's ADMM in JAX, or with options ``{"qp": "ipm"}`` by
+an interior-point method: a few iterations, nearly the same for every member, the batched back-end
+of `jaxto sweep`); in a vmapped batch the converged members keep their values while the others iterate.  `plan(params)` wraps a jitted
 solve into a `Plan`.
 
 `solve` is differentiable in `params`: `jax.grad`, `jax.jacfwd`, `jax.jacrev` of any output

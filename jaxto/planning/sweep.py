@@ -1,4 +1,5 @@
-"""Batch studies: one jitted planner call over values of one task parameter (vmapped, or mapped in lanes)."""
+"""Batch studies over values of one task parameter: one jitted planner call (vmapped, or mapped in lanes), or,
+where that is slower (a CPU), the osqp planner one task after another."""
 from __future__ import annotations
 
 import time
@@ -12,7 +13,9 @@ from jaxto import figures
 from jaxto.planning import sharding, store
 from jaxto.planning.builds import digest
 from jaxto.planning.jit_planner import JitPlanner, Solution
+from jaxto.planning.planner import Planner
 from jaxto.problem import scenario
+from solvers.result import STATUSES
 
 GPU_LANES = 256      # lanes per non-CPU device by default (docs/benchmarks.md: the batch against lanes)
 
@@ -80,6 +83,22 @@ class Sweep:
         t0 = time.perf_counter()
         sol = jax.block_until_ready(sharding.run(fn, self.mesh, values))    # fn waits for its result too
         return sol, time.perf_counter() - t0
+
+
+def one_by_one(planner: Planner, params, key: str, values):
+    """(Solution of host arrays in the order of `values`, seconds): the osqp planner over the values one
+    after another, each solve hot-started by the last (on a CPU faster than the batch: docs/benchmarks.md).
+    ``sensitivity_flag`` is −1: this path computes no derivatives."""
+    t0 = time.perf_counter()
+    plans = [planner.solve(scenario.set_path(params, key, float(v))) for v in np.asarray(values, dtype=np.float64)]
+    seconds = time.perf_counter() - t0
+    col = lambda f: np.asarray([f(p) for p in plans])       # noqa: E731
+    return Solution(x=col(lambda p: p.x), objective=col(lambda p: p.objective),
+                    status=col(lambda p: STATUSES.index(p.status)), iterations=col(lambda p: p.iterations),
+                    constraint_violation=col(lambda p: p.constraint_violation), kkt_residual=col(lambda p: p.kkt_residual),
+                    alpha=col(lambda p: [p.alpha[st] for st in planner.structure.stages]), dt=col(lambda p: p.dt),
+                    contact_duration=col(lambda p: p.contact_duration), peak_force=col(lambda p: p.peak_force),
+                    impulse=col(lambda p: p.impulse), sensitivity_flag=np.full(len(plans), -1)), seconds
 
 
 def check_request(structure, params, key, values=(), lanes=None):
