@@ -1,12 +1,13 @@
 """Batched planning (one jitted, vmapped call) against the osqp planner in a process pool, in one run on one machine.
 
-    python scripts/bench_batch.py [--n 1024] [--qp ipm] [--pool P] [--mixed] [--scaling 1024 4096 16384]
-                                  [--grad] [--cpu K] [--rounds R] [--json FILE]
+    python scripts/bench_batch.py [--n 1024] [--qp ipm] [--lanes L] [--set KEY=VALUE ...] [--pool P] [--mixed]
+                                  [--scaling 1024 4096 16384] [--grad] [--cpu K] [--rounds R] [--json FILE]
 
 Tasks: n `halt` tasks over ẏ₀ ∈ [--lo, --hi] (0.45–0.85 m/s) and, with --mixed, n tasks drawn across the
 envelope of docs (`scripts/envelope.py`: mass, speed, workspace, desired force, acceleration limit).
 The batch: `jax.jit(jax.vmap(JitPlanner.solve))` over the stacked tasks (what `Sweep` runs with
-``lanes=0``), QPs by --qp ("ipm" or "admm"); cold compile (AOT) and the median of R warm calls.
+``lanes=0``; --lanes L: L at a time, as `Sweep`), QPs by --qp ("ipm" or "admm"), planner options by --set
+(e.g. qp_inverse=1); cold compile (AOT) and the median of R warm calls.
 The peer: the osqp planner one task after another in a pool of P processes (default: one a core), each
 single-threaded on the CPU and warm (built and one solve done before the clock starts), over the same tasks.
 Checks every member: converged in both, relative objective difference, α difference.
@@ -148,6 +149,8 @@ def main(argv=None):
     ap.add_argument("--lo", type=float, default=0.45)
     ap.add_argument("--hi", type=float, default=0.85)
     ap.add_argument("--qp", default="ipm", choices=("ipm", "admm"))
+    ap.add_argument("--lanes", type=int, default=0, help="tasks vmapped at a time (`lax.map` over chunks); 0: all")
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="planner options (solvers.sqp_jax.DEFAULTS)")
     ap.add_argument("--pool", type=int, default=None, metavar="P", help="osqp pool processes (default: one a core; 0: none)")
     ap.add_argument("--mixed", action="store_true")
     ap.add_argument("--scaling", type=int, nargs="*", default=[])
@@ -161,9 +164,10 @@ def main(argv=None):
     out = Progress(device=str(dev), device_kind=dev.device_kind, cpu_cores=os.cpu_count(), n=a.n, qp=a.qp)
     processes = os.cpu_count() if a.pool is None else a.pool
     t0 = time.perf_counter()
-    jp = JitPlanner(structure, params, {"qp": a.qp})
+    options = {k: float(v) if "." in v or "e" in v else int(v) for k, v in (o.split("=") for o in a.set)}
+    jp = JitPlanner(structure, params, {**options, "qp": a.qp})
     out["build_s"] = time.perf_counter() - t0
-    batch = jax.jit(jax.vmap(jp.solve))
+    batch = jax.jit(lambda p: jax.lax.map(jp.solve, p, batch_size=a.lanes)) if a.lanes else jax.jit(jax.vmap(jp.solve))
     sets = {"halt": halt_tasks(params, a.n, a.lo, a.hi)}
     if a.mixed:
         sets["mixed"] = mixed_tasks(structure, a.n)
