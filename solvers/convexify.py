@@ -73,12 +73,12 @@ class Ladder:
         """Forget the last δ (a new solve starts as from scratch); the factor's pattern stays."""
         self.last = 0.0
 
-    def search(self, build, wanted, floor=0.0, shrink=True):
+    def search(self, build, wanted, floor=0.0, shrink=True, cap=DELTA_MAX):
         """build(δ) → upper CSC (one pattern for every δ and call); returns (δ, qdldl solver, that
-        matrix) with `wanted` positive pivots and δ ≥ floor.  shrink=False starts at the last δ itself (for a
+        matrix) with `wanted` positive pivots and floor ≤ δ ≤ cap.  shrink=False starts at the last δ itself (for a
         matrix that differs little from the last one, where δ_last/3 mostly fails)."""
         delta = max(floor, 0.0 if self.last == 0.0 else self.last / (3.0 if shrink else 1.0))
-        while delta <= DELTA_MAX:
+        while delta <= cap:
             matrix = build(max(delta, DELTA_MIN))
             pos, fac = self.factor.positive_pivots(matrix)
             if pos == wanted:

@@ -16,13 +16,14 @@ from __future__ import annotations
 import numpy as np
 
 from solvers.active_set import ActiveSetPolish
-from solvers.convexify import DELTA_MIN, Ladder
+from solvers.convexify import DELTA_MAX, DELTA_MIN, Ladder
 from solvers.elastic import ElasticQP
 from solvers.qp_osqp import OSQPBackend, QPSolution
+from solvers.restoration import restore
 
 DEFAULTS = dict(max_iterations=200, feasibility_tol=1e-8, stationarity_tol=1e-6,
                 complementarity_tol=1e-6, armijo=1e-4, max_backtracks=12, nu_max=1e8,
-                stall_iterations=6, qp_eps=1e-3, qp_polish=False, verbose=False, damped_retry=True, convex_retry=True, row_labels=None)
+                stall_iterations=6, max_restorations=3, qp_eps=1e-3, qp_polish=False, verbose=False, damped_retry=True, convex_retry=True, row_labels=None)
 
 
 class SQP:
@@ -151,7 +152,7 @@ class SQP:
             exact = self.polish(d["h"], d["g"], a_data, l, u, st["working"])
             if exact is not None:
                 return self._exact(st, exact), False
-        p_data = self._convex_hessian(d["h"])
+        p_data = self._convex_hessian(d["h"], st["nu"])
         st["polished"], st["working"] = False, None
 
         def settled(step):
@@ -195,7 +196,9 @@ class SQP:
             st["first_working"]["exact"] = exact[2]
         return QPSolution(exact[0], exact[1], "solved", True, 0)
 
-    def _convex_hessian(self, h):
+    def _convex_hessian(self, h, nu=1.0):
+        """h + δI positive definite; δ up to DELTA_MAX × max(1, ν / 1e4): the Hessian's multipliers,
+        and with them the shift it needs, grow with the merit weight ν of the elastic steps."""
         h = np.array(h, dtype=float)
 
         def build(delta):
@@ -203,7 +206,7 @@ class SQP:
             p[self._diag] += delta
             return self.qp.P.view(p)
 
-        delta, _, _ = self.convex.search(build, self.sizes[0])
+        delta, _, _ = self.convex.search(build, self.sizes[0], cap=DELTA_MAX * max(1.0, nu / 1e4))
         h[self._diag] += delta
         return h
 
@@ -341,7 +344,8 @@ class SQP:
                                np.bincount(self.nlp.ji.rows, d["ji"] * dz[self.nlp.ji.cols], minlength=mi)])
 
     def _watch_infeasibility(self, st, elastic, viol_before):
-        """Elastic steps that stop reducing the violation at the largest ν mean an infeasible problem."""
+        """Elastic steps that stop reducing the violation at the largest ν mean an infeasible problem
+        where the violation is stationary there."""
         if not elastic or st["viol"] <= self.o["feasibility_tol"]:
             st["stall"] = 0
             return
@@ -353,6 +357,24 @@ class SQP:
         if (st["stall"] >= self.o["stall_iterations"] and st["nu"] >= self.o["nu_max"]
                 and self._violation_stationary(st)):
             st["status"] = "infeasible"
+
+    def _restore(self, st):
+        """The feasibility restoration from st: "infeasible" where it ends at a stationary point of the
+        violation; from a feasible point it ends at, the SQP starts afresh (ν, δ and the working set
+        forgotten); at most max_restorations a solve."""
+        st["restorations"] = st.get("restorations", 0) + 1
+        if st["restorations"] > self.o["max_restorations"]:
+            st["status"], st["reason"] = "failed", "the merit steps stalled again after every restoration"
+            return
+        outcome = restore(self, st)
+        self._evaluate(st)                       # with the multipliers zeroed
+        if outcome == "infeasible":
+            st["status"] = "infeasible"
+        elif outcome == "stalled":
+            st["status"], st["reason"] = "failed", "the feasibility restoration stalled"
+        else:
+            st.update(nu=1.0, stall=0, working=None, polished=False, qp_x=None, qp_y=None)
+            self.convex.reset()
 
     def _violation_stationary(self, st):
         """Whether the linearised constraints admit no step (within the bounds) that reduces their
@@ -376,5 +398,8 @@ class SQP:
             try:
                 st = self.step(st)
             except FloatingPointError as e:     # no shift gives the QP the wanted inertia
-                st["status"], st["reason"] = "failed", str(e)
+                if st["viol"] > self.o["feasibility_tol"]:
+                    self._restore(st)
+                else:
+                    st["status"], st["reason"] = "failed", str(e)
         return st

@@ -95,6 +95,18 @@ def test_a_limit_below_what_the_task_needs_is_infeasible(limited_halt, halt, fra
     assert plan.alpha[-1] <= np.sqrt(fraction * need / plan.mass) * (1 + 1e-9)    # α never beyond the limit
 
 
+@pytest.mark.parametrize("limit", [15.0, 5.0])
+def test_a_limit_far_below_the_need_is_infeasible_never_failed(limited_halt, limit):
+    """A sixth of the 96.5 N/m that halt needs and less: the elastic steps' merit weight grows to its
+    cap (the Hessian's multipliers with it) before the violation is stationary; still "infeasible"."""
+    planner, params = limited_halt
+    plan = planner.solve(scenario.set_path(params, "robot.max_stiffness", limit))
+    assert plan.status == "infeasible", plan.info
+    labels = planner.options["row_labels"]
+    assert plan.info["blocking"] in set(labels["eq"]) | set(labels["ineq"])
+    assert plan.alpha[-1] <= np.sqrt(limit / plan.mass) * (1 + 1e-9)
+
+
 def test_the_limit_is_a_traced_parameter(limited_halt):
     planner, params = limited_halt
     tr = Transcription(planner.structure)

@@ -8,12 +8,18 @@ from __future__ import annotations
 
 import time
 
+import jax
+import numpy as np
+
 from jaxto.planning.builds import Build
 from jaxto.planning.plan import Plan, to_plan
 from jaxto.problem import scenario
 from jaxto.problem.phases import Structure
 from solvers.solve import run
 from solvers.sqp import SQP
+
+SECOND_GUESS_ON = ("failed", "max_iterations")   # outcomes from the default guess worth a second guess
+OUTCOME = ("converged", "infeasible", "max_iterations", "failed")   # the more conclusive first
 
 
 class Planner:
@@ -27,7 +33,9 @@ class Planner:
         share their structure) before asking OSQP for a guess (docs/method.md): the same optimum to the
         tolerances (the first QP is nonconvex, so the path may differ).
         A hot-started solve that does not converge is solved again without.  False: OSQP's guess
-        every time."""
+        every time.  A solve from the default guess that does not converge is solved again from the
+        coasting guess (IPOPT's default) and the more conclusive outcome kept ("converged", then
+        "infeasible"); one that ends "infeasible" (at a stationary point of the violation) is not."""
         self.structure = structure
         self.build = Build.of(structure, reference_params)
         self.tr = self.build.tr
@@ -40,6 +48,7 @@ class Planner:
         p = reference_params
         self.jit = None
         self._sqp = None                      # the last solve's SQP, whose QP set-ups the next one reuses
+        self._coasting_fn = None
         if self.qp == "jax":
             from jaxto.planning.jit_planner import JitPlanner  # its JAX SQP only where asked for
             self.jit = JitPlanner.for_structure(structure, p, self.options)
@@ -79,8 +88,9 @@ class Planner:
             return self.jit.plan(params, x0)
         t0 = time.perf_counter()
         lo, hi, guess = self._start(params)
-        hot = self.hot_start and x0 is None
-        x0 = guess if x0 is None else x0
+        default = x0 is None
+        hot = self.hot_start and default
+        x0 = guess if default else x0
         self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=self._sqp)
         res = run(self._sqp, x0, self._hot if hot else None)
         if hot and self._hot is not None and res.status != "converged":
@@ -88,11 +98,24 @@ class Planner:
             # to the hot start that OSQP's own guess would converge
             self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=self._sqp)
             res = run(self._sqp, x0)
+        if default and res.status in SECOND_GUESS_ON:
+            # the rule's guess led the SQP astray: solve again from the coasting guess, IPOPT's default,
+            # keeping whichever outcome is the more conclusive
+            self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=self._sqp)
+            res2 = run(self._sqp, self._coasting(params))
+            if OUTCOME.index(res2.status) < OUTCOME.index(res.status):
+                res = res2
         if hot and res.status == "converged" and res.hot_start is not None:
             self._hot = res.hot_start
         plan = self.to_plan(res, params)
         plan.solve_seconds = time.perf_counter() - t0
         return plan
+
+    def _coasting(self, params):
+        """The coasting guess (Transcription.coasting_guess), compiled on first use."""
+        if self._coasting_fn is None:
+            self._coasting_fn = jax.jit(self.tr.coasting_guess)
+        return np.asarray(self._coasting_fn(params))
 
     def to_plan(self, res, params) -> Plan:
         return to_plan(self.structure, self.tr, res, params)

@@ -25,6 +25,7 @@ from jaxto.problem.phases import CONTACT
 
 DT_FREE = 0.05     # ΔT of phases the rule has no duration for
 ARRIVAL = 0.25     # the least share of its initial speed the object may reach contact with
+CAP = 0.9          # the share of M a_max the guess's contact force keeps within
 
 
 def _halt_time(v, f_d, mass, alpha, decel=0.0):
@@ -99,6 +100,7 @@ def approach(s, params):
         out["free_time"] = free_time(0.0)[0]
         return out
     f_d = params["force"]["desired"][s.force_stages.index(-1)]
+    cap = force_cap(params)
 
     def reach(v, a):
         return _halt_distance(_halt_time(v, f_d, mass, a, decel), v, f_d, mass, a, decel)
@@ -112,7 +114,16 @@ def approach(s, params):
             far = reach(v, jnp.exp(mid)) > 0.75 * extent
             return jnp.where(far, mid, lo), jnp.where(far, hi, mid)
 
-        alpha = jnp.exp(jax.lax.fori_loop(0, 24, bisect, (a_lo, a_hi))[1])
+        def soft(_, lh):                                   # the force at the halt's end rises with α
+            lo, hi = lh
+            mid = (lo + hi) / 2
+            a = jnp.exp(mid)
+            t = _halt_time(v, f_d, mass, a, decel)
+            over = f_d * (1.0 - (1.0 + a * t) * jnp.exp(-a * t)) > cap
+            return jnp.where(over, lo, mid), jnp.where(over, mid, hi)
+
+        alpha = jnp.exp(jnp.minimum(jax.lax.fori_loop(0, 24, bisect, (a_lo, a_hi))[1],
+                                    jax.lax.fori_loop(0, 24, soft, (a_lo, a_hi))[0]))
         t0, v_c = free_time(reach(v, alpha))
         return v_c, alpha, t0
 
@@ -121,6 +132,40 @@ def approach(s, params):
     out.update(alpha={**out["alpha"], -1: alpha}, free_time=t0, halt=halt,
                reach=_halt_distance(halt, v_c, f_d, mass, alpha, decel))
     return out
+
+
+def force_cap(params):
+    """CAP of the force M a_max with which the end-effector, riding on the object, still keeps
+    within its acceleration limit."""
+    return CAP * params["object"]["mass"] * params["robot"]["max_acceleration"]
+
+
+def push_alpha(s, params, rule, dt):
+    """α of the pushing stage: as stiff as allowed, but no stiffer than lets the force, relaxing from
+    the halt's end towards f_d, stay within `force_cap` over the push ((1 + x) e⁻ˣ = the share of
+    the force step left, x = α T_push, by bisection)."""
+    a_hi = physics.alpha_range(s, params)[1]
+    f_d = params["force"]["desired"][s.force_stages.index(1)]
+    cap = force_cap(params)
+    push = sum(dt[i] * p.knots for i, p in enumerate(s.phases) if p.mode == CONTACT and p.stage == 1)
+    f_h = jnp.minimum(_halt_end_force(params, s, rule), cap)
+    share = jnp.clip((f_d - cap) / jnp.maximum(f_d - f_h, 1e-9), 1e-12, 1.0)
+
+    def bisect(_, lh):
+        lo, hi = lh
+        mid = (lo + hi) / 2
+        left = (1 + mid) * jnp.exp(-mid) < share            # too stiff: less than share of the step left
+        return jnp.where(left, lo, mid), jnp.where(left, mid, hi)
+
+    x = jax.lax.fori_loop(0, 40, bisect, (0.0, 50.0))[0]
+    return jnp.where(f_d > cap, jnp.minimum(a_hi, x / push), a_hi)
+
+
+def _halt_end_force(params, s, rule):
+    if rule["halt"] is None:
+        return 0.0
+    f_d, a, t = params["force"]["desired"][s.force_stages.index(-1)], rule["alpha"][-1], rule["halt"]
+    return f_d * (1.0 - (1.0 + a * t) * jnp.exp(-a * t))
 
 
 def durations(s, params, rule):
@@ -142,7 +187,8 @@ def durations(s, params, rule):
         t0, face0 = total.get(0, 0.0), ini["position"] @ m + b
         stop = face0 - b + (speed - decel * t0 / 2) * t0 + rule["reach"]
         dist = jnp.maximum(stop - params["goal"]["position"] @ m, 0.01)
-        push = jnp.maximum(f_d[1] - mass * decel, 0.1 * f_d[1])     # net of friction while pushing back
+        push = jnp.minimum(f_d[1], force_cap(params) / 2)             # the force rising towards the cap at most
+        push = jnp.maximum(push - mass * decel, 0.1 * push)          # net of friction while pushing back
         total[1] = jnp.sqrt(2 * mass * dist / push)
     knots = {}
     for i, p in enumerate(s.phases):
@@ -191,6 +237,8 @@ def guess(tr, params):
     mass = params["object"]["mass"]
     rule = approach(s, params)
     dt = durations(s, params, rule)
+    if 1 in s.force_stages:
+        rule["alpha"][1] = push_alpha(s, params, rule, dt)
     h = dt[s.segment_phase]
     t = jnp.concatenate([jnp.zeros(1), jnp.cumsum(h)])
     # normal force: zero in free motion; the cd-DS closed form within each contact phase
