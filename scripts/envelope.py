@@ -12,9 +12,12 @@ y* whose contact point lies 0.05–0.15 m past the workspace's low end.  Both so
 their default initial guess, one planner per kind solving its tasks in sequence (hot start on).
 --full: 500 `halt`, 500 `halt_push` and 200 `agnostic` tasks.  Prints one row per task and, per
 kind: tasks IPOPT solves, ours converged among them, agreeing with IPOPT's objective to 1e-6
-relative, ours "infeasible" where IPOPT is, every other outcome with its task, and the median
-and worst iterations and solve times of both.  --sample FILE: also writes a fixed sample of the
-tasks with IPOPT's optima (the reliability test's data, tests/data/envelope_sample.json).
+relative, ours "infeasible" where IPOPT is, every other outcome with its task, the tasks where
+ours converged to a lower objective that IPOPT, started from our plan, confirms as a local optimum,
+and the median and worst iterations and solve times of both.  --sample FILE: IPOPT alone on the drawn tasks, and a
+fixed sample of them with its outcomes written (tests/data/envelope_sample.json, the envelope test's data).
+--rows FILE: each row appended as a JSON line as it is made; --first K: skip the first K tasks
+(to split a run over processes); --merge FILE...: the summaries of earlier runs' rows.
 """
 from __future__ import annotations
 
@@ -107,6 +110,31 @@ def run_kind(kind: str, n: int, seed: int, band: float, first: int = 0, options=
     return rows
 
 
+def ipopt_from(plan, peer) -> dict:
+    """IPOPT started from our plan (its variables in casadi_peer's order): a check that the plan is
+    a local optimum of the independent transcription too."""
+    x0 = np.concatenate([plan.traj[nm].ravel() for nm in casadi_peer.NAMES]
+                        + [np.asarray(plan.dt, float), np.array([plan.alpha[k] for k in sorted(plan.alpha)])
+                           if peer.stages else np.zeros(0)])
+    return peer.solve(x0=x0)
+
+
+def check_disagreements(kind: str, rows: list[dict]) -> None:
+    """For each task where ours converged elsewhere than IPOPT: ours again and IPOPT from that plan
+    (rows gain ours_again_objective, ipopt_from_ours_status and ipopt_from_ours_objective)."""
+    planner = None
+    for r in rows:
+        if not (r["status"] == "converged" and r["ipopt_status"] in IPOPT_SOLVED and r["rel_diff"] > AGREE):
+            continue
+        raw = raw_task(kind, r)
+        structure, params = scenario.parse(raw)
+        planner = planner or Planner(structure, params)
+        plan = planner.solve(params)               # the task again (from the row's rounded figures)
+        ref = ipopt_from(plan, casadi_peer.build(raw, expand=True))
+        r["ipopt_from_ours_status"], r["ipopt_from_ours_objective"] = ref["status"], ref["objective"]
+        r["ours_again_objective"] = plan.objective
+
+
 def summary(rows: list[dict]) -> dict:
     """The per-kind figures of the module's docstring."""
     solved = [r for r in rows if r["ipopt_status"] in IPOPT_SOLVED]
@@ -123,13 +151,28 @@ def summary(rows: list[dict]) -> dict:
         return {"median": float(np.median(v)), "worst": float(np.max(v))} if v else None
 
     conv = [r for r in solved if r["status"] == "converged"]
-    return dict(tasks=len(rows), outside_envelope=sum(not r["inside"] for r in rows), ipopt_solved=len(solved),
+    lower = [r["task"] for r in conv if r["rel_diff"] > AGREE and r["objective"] < r["ipopt_objective"]
+             and r.get("ipopt_from_ours_status") in IPOPT_SOLVED
+             and abs(r["ipopt_from_ours_objective"] - r["ours_again_objective"])
+             <= AGREE * max(1.0, abs(r["ours_again_objective"]))]
+    return dict(lower_local_optimum_confirmed_by_ipopt=lower,tasks=len(rows), outside_envelope=sum(not r["inside"] for r in rows), ipopt_solved=len(solved),
                 converged=len(conv), agree=len(agree), ipopt_infeasible=len(infeasible),
                 infeasible_too=sum(r["status"] == "infeasible" for r in infeasible), other=other,
                 iterations=spread("iterations", conv), ipopt_iterations=spread("ipopt_iterations", solved),
                 seconds=spread("seconds", conv), ipopt_seconds=spread("ipopt_seconds", solved),
                 median_time_ratio=(float(np.median([r["ipopt_seconds"] / r["seconds"] for r in conv]))
                                    if conv else None))
+
+
+def ipopt_rows(kind: str, n: int, seed: int, band: float) -> list[dict]:
+    """The first n tasks of a kind's seeded sequence with IPOPT's outcome only (for --sample)."""
+    rng = np.random.default_rng([seed, list(KINDS).index(kind)])
+    rows = []
+    for k in range(n):
+        task = draw(kind, rng, band)
+        ref = casadi_peer.build(raw_task(kind, task), expand=True).solve()
+        rows.append(dict(kind=kind, task=k, **task, ipopt_status=ref["status"], ipopt_objective=ref["objective"]))
+    return rows
 
 
 def sample_rows(out: dict, per_kind: dict) -> list[dict]:
@@ -154,7 +197,8 @@ def main(argv=None):
     ap.add_argument("--band", type=float, default=0.1, help="share by which each range is widened (default 0.1)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", help="write every row and the summaries to this file")
-    ap.add_argument("--sample", help="write a fixed sample of the tasks with IPOPT's optima to this file")
+    ap.add_argument("--sample", help="IPOPT alone on the -n tasks per kind: write a fixed sample of them with its "
+                                     "outcomes to this file (the reliability test's data)")
     ap.add_argument("--sample-size", type=int, default=24, help="sample tasks per kind (default 24)")
     ap.add_argument("--first", type=int, default=0, help="skip the tasks before this one (to split a run)")
     ap.add_argument("--rows", help="append each row to this file as a JSON line as soon as it is made")
@@ -171,18 +215,22 @@ def main(argv=None):
             for kind, part in parts:
                 out.setdefault(kind, {"rows": []})["rows"] += part["rows"]
         counts = {k: len(out[k]["rows"]) for k in out}
+    if a.sample:              # IPOPT alone on the drawn tasks, a fixed sample of them written
+        out = {kind: {"rows": ipopt_rows(kind, n, a.seed, a.band)} for kind, n in counts.items()}
+        picked = sample_rows(out, {k: a.sample_size for k in counts})
+        Path(a.sample).write_text(json.dumps({"made_by": "python scripts/envelope.py " + " ".join(argv or sys.argv[1:]),
+                                              "tasks": picked}, indent=1))
+        print(f"{len(picked)} tasks written to {a.sample}")
+        return 0
     for kind, n in counts.items():
         rows = out[kind]["rows"] if a.merge else run_kind(kind, n, a.seed, a.band, a.first, rows_to=a.rows)
+        check_disagreements(kind, rows)
         out[kind] = dict(rows=rows, summary=summary(rows))
     for kind in counts:
         print(kind, json.dumps(out[kind]["summary"]))
     print(f"total {time.perf_counter() - t0:.0f} s")
     if a.json:
         Path(a.json).write_text(json.dumps(out, indent=1, default=float))
-    if a.sample:
-        picked = sample_rows(out, {k: a.sample_size for k in counts})
-        Path(a.sample).write_text(json.dumps({"made_by": "python scripts/envelope.py " + " ".join(argv or sys.argv[1:]),
-                                              "tasks": picked}, indent=1))
     return 0
 
 

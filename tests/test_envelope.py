@@ -1,0 +1,73 @@
+"""A fixed sample of the task envelope against IPOPT's optima: converged where IPOPT solves, infeasible where it finds none.
+
+tests/data/envelope_sample.json holds tasks of `scripts/envelope.py`'s random draw (light and
+heavy objects, `halt`, `halt_push` and the impact-agnostic `halt`, inside the envelope and in the
+10 % band around it) with the status and objective that the CasADi + IPOPT transcription
+(scripts/casadi_peer.py) reached from its default guess; it was made by the command in its
+"made_by" field.  One planner per structure solves its tasks in sequence from the default guess,
+hot-started as a user's loop would be.
+"""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jaxto.planning.planner import Planner
+from jaxto.problem import scenario
+
+DATA = Path(__file__).parent / "data" / "envelope_sample.json"
+SAMPLE = json.loads(DATA.read_text())["tasks"]
+SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+AGREE = 1e-6
+
+
+@pytest.fixture(scope="module")
+def planners(halt, halt_push):
+    raw = scenario.read("halt")
+    raw["method"] = "agnostic"
+    structure, params = scenario.parse(raw)
+    return {"halt": halt[:2], "halt_push": halt_push, "agnostic": (Planner(structure, params), params)}
+
+
+def task_params(params, row):
+    """The sample row's task on a planner's reference params (as scripts/envelope.py sets it)."""
+    p = params
+    for key, value in (("object.mass", row["mass"]), ("initial.velocity.1", row["speed"]),
+                       ("robot.workspace_lo.1", row["lo"]), ("robot.workspace_hi.1", row["lo"] + row["length"]),
+                       ("initial.ee_position.1", row["c0"]), ("robot.max_acceleration", row["a_max"])):
+        p = scenario.set_path(p, key, value)
+    p = scenario.set_path(p, "force.desired", np.full(np.shape(params["force"]["desired"]), row["f_d"]))
+    return p if "y_goal" not in row else scenario.set_path(p, "goal.position.1", row["y_goal"])
+
+
+def test_the_sample_covers_the_envelope():
+    kinds = {r["kind"] for r in SAMPLE}
+    masses = [r["mass"] for r in SAMPLE]
+    assert len(SAMPLE) >= 60 and kinds == {"halt", "halt_push", "agnostic"}
+    assert min(masses) < 8 and max(masses) > 28
+    assert 3 <= sum(r["ipopt_status"] not in SOLVED for r in SAMPLE) <= len(SAMPLE) // 4
+
+
+def _name(r):
+    return f"{r['kind']}-M{r['mass']:.1f}-v{r['speed']:.2f}"
+
+
+# known gaps (docs/known-issues.md, "Envelope tasks"), strict: they fail the run once they pass
+KNOWN_GAPS = {"halt-M12.2-v0.96": "converges to a lower local optimum (J = 5.0875 against IPOPT's 5.8845)",
+              "agnostic-M32.6-v0.98": "ends at the iteration cap, feasible, from both guesses"}
+CASES = [pytest.param(r, id=_name(r), marks=[pytest.mark.xfail(strict=True, reason=KNOWN_GAPS[_name(r)])]
+                      if _name(r) in KNOWN_GAPS else []) for r in SAMPLE]
+
+
+@pytest.mark.parametrize("row", CASES)
+def test_an_envelope_task_ends_as_ipopt_does(planners, row):
+    planner, params = planners[row["kind"]]
+    plan = planner.solve(task_params(params, row))
+    if row["ipopt_status"] in SOLVED:
+        assert plan.status == "converged", plan.info
+        assert abs(plan.objective - row["ipopt_objective"]) <= AGREE * max(1.0, abs(row["ipopt_objective"]))
+    else:
+        assert plan.status == "infeasible", plan.info
+        labels = planner.options["row_labels"]
+        assert plan.info["blocking"] in set(labels["eq"]) | set(labels["ineq"])
