@@ -5,7 +5,10 @@ control); a QP for the step; an l1-merit backtracking line search with a second-
 correction against the Maratos effect; multipliers from the polished QP.  When the QP is
 infeasible the step comes from the elastic QP (slacks penalised by the merit weight ν); a
 point where the elastic steps no longer reduce the violation, whatever ν, and where the
-linearised constraints offer no step that would, is reported "infeasible".  A trial point where the functions or their derivatives are not finite is
+linearised constraints offer no step that would, is reported "infeasible".  Where no shift δ
+convexifies the QP while the point is infeasible, a feasibility restoration (solvers.restoration)
+minimises the violation alone: "infeasible" at its stationary point, else the SQP restarts from
+the feasible point it reaches.  A trial point where the functions or their derivatives are not finite is
 rejected like one that does not decrease the merit (shorter steps); no NaN leaves the solver.
 Optional row labels (options["row_labels"]: {"eq", "ineq", "bounds"} → a name per row) let
 a non-converged result name the constraint group it could not satisfy (solvers.diagnosis).  The object follows
