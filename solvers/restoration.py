@@ -1,4 +1,4 @@
-"""Feasibility restoration: minimise the l1 violation alone, from where the SQP's merit steps stall.
+"""Feasibility restoration: minimise the l1 violation alone, where the SQP's convexification runs out while infeasible.
 
 min ‖ce(z)‖₁ + ‖max(ci(z), 0)‖₁  s.t. bounds, by SQP steps on that problem alone: each the elastic
 QP with no objective and unit slack weights, its quadratic term the Hessian of the constraints
@@ -30,6 +30,7 @@ def restore(sqp, st) -> str:
     zeta, d, h = ZETA_FIRST, st["d"], np.zeros_like(st["d"]["h"])     # h: the constraints' Hessian
     st["le"], st["li"], st["lb"] = np.zeros(me), np.zeros(mi), np.zeros(nb)
     sqp.convex.reset()
+    rejected = False                  # the last step was: the next one is the elastic QP's (ζ bounds it)
     for _ in range(MAX_ITERATIONS):
         z = st["z"]
         if sqp.violation(d["ce"], d["ci"], z) <= sqp.o["feasibility_tol"]:
@@ -38,7 +39,7 @@ def restore(sqp, st) -> str:
         l = np.concatenate([-d["ce"], np.full(mi, -np.inf), sqp.lo[sqp.bounded] - z[sqp.bounded]])
         u = np.concatenate([-d["ce"], -d["ci"], sqp.hi[sqp.bounded] - z[sqp.bounded]])
         p_data = _convexified(sqp, h, diag, zeta)
-        step = _step(sqp, d, p_data, l, u)
+        step = _step(sqp, d, p_data, l, u, plain=not rejected)
         if step is None:
             return "stalled"
         dz, y = step
@@ -55,14 +56,15 @@ def restore(sqp, st) -> str:
         if sqp.o["verbose"]:
             print(f"   restoration viol={sqp.violation(d['ce'], d['ci'], z):.2e} l1={c1:.3e} zeta={zeta:.1e} "
                   f"predicted={predicted:.2e} actual={actual:.2e}")
-        if actual < 0.1 * predicted:
+        rejected = actual < 0.1 * predicted
+        if rejected:
             zeta = max(zeta, 1e-4) * 4.0
             if zeta > ZETA_MAX:
                 return "stalled"
             continue
         d_new = sqp._derivatives(trial, WEIGHT * y[:me], WEIGHT * y[me:me + mi])
         if d_new is None:
-            zeta = max(zeta, 1e-4) * 4.0
+            zeta, rejected = max(zeta, 1e-4) * 4.0, True
             continue
         st["z"], d, h = trial, d_new, d_new["h"] / WEIGHT
         st["d"] = {**d_new, "h": None}
@@ -87,11 +89,12 @@ def _convexified(sqp, h, diag, zeta):
     return p
 
 
-def _step(sqp, d, p_data, l, u):
+def _step(sqp, d, p_data, l, u, plain=True):
     """(step, multipliers of the constraint rows): the elastic QP's; where its step meets the
     linearised constraints (half the violation or more), or where it finds no decrease (which the
     ADMM's accuracy may hide near feasibility), the least-norm step onto them instead where they
-    admit one, solved accurately and then exactly on its active set; None where none solves."""
+    admit one, solved accurately and then exactly on its active set (plain=False: the elastic step
+    alone, after a rejected step, which ζ bounds and the least-norm step does not); None where none solves."""
     n, me, _, nb = sqp.sizes
     g = np.zeros(n)
     sol = sqp.elastic.solve(p_data, {**d, "g": g}, l, u, 1.0)
@@ -99,7 +102,7 @@ def _step(sqp, d, p_data, l, u):
         return None
     lin = sqp._linear_part(d, sol.x)
     left, c1 = sqp.l1(d["ce"] + lin[:me], d["ci"] + lin[me:]), sqp.l1(d["ce"], d["ci"])
-    if STATIONARY * c1 < c1 - left < 0.5 * c1:
+    if not plain or STATIONARY * c1 < c1 - left < 0.5 * c1:
         return sol.x, sol.y
     a_data = np.concatenate([d["je"], d["ji"], np.ones(nb)])
     plain = sqp.qp.solve(g, l, u, p_data, a_data, x0=sol.x, y0=sol.y, accurate=True)
