@@ -37,7 +37,7 @@ import jax.numpy as jnp
 
 jax.config.update("jax_enable_x64", True)
 
-from envelope import sample
+from envelope import draw, raw_task
 
 from jaxto.planning.jit_planner import JitPlanner
 from jaxto.planning.planner import Planner
@@ -65,7 +65,7 @@ def mixed_tasks(structure, n, seed=0):
     rng = np.random.default_rng(seed)
     out = []
     for _ in range(n):
-        s, p = scenario.parse(sample("halt", rng)[0])
+        s, p = scenario.parse(raw_task("halt", draw("halt", rng, band=0.0)))
         if s != structure:
             raise RuntimeError("a mixed task changed the structure")
         out.append(p)
