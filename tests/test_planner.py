@@ -64,7 +64,7 @@ def test_agnostic_contact_is_short_and_hard(halt, agnostic_plan):
 def test_a_hot_started_solve_reaches_the_same_optimum_without_osqp_on_its_first_qp(halt, monkeypatch):
     """Hot start (the default): a neighbour's first-QP working sets replace OSQP's guess; same optimum."""
     from solvers.qp_osqp import OSQPBackend
-    planner, params, _ = halt
+    planner, params = Planner.from_scenario("halt")     # its own planner (the structure's build): no hot start yet
     neighbour = scenario.set_path(params, "initial.velocity", 1.05 * np.asarray(params["initial"]["velocity"]))
     calls = []
     solve = OSQPBackend.solve

@@ -248,9 +248,10 @@ def test_a_point_rollout_replays_from_its_trace(halt, aware):
     assert render.keyframes(rp) == render.keyframes(aware)
 
 
-def test_experiment_keyframes_of_the_arm_are_skipped_in_one_line(tmp_path):
+def test_experiment_keyframes_of_the_arm_without_its_joint_angles_are_skipped_in_one_line(tmp_path):
     from jaxto.studies import study_keyframes
     from sims.arm.scene import ArmScene
     lines = []
-    assert study_keyframes.write_runs(str(tmp_path), ArmScene(), {}, [], lines.append) == []
-    assert len(lines) == 1 and "arm" in lines[0] and "jaxto render" in lines[0]
+    runs = [({"replan_hz": 20.0, "speed": 0.66}, {"trace": None, "qpos": None})]     # MJX records no joint angles
+    assert study_keyframes.write_runs(str(tmp_path), ArmScene(), {}, runs, lines.append) == []
+    assert len(lines) == 1 and "arm" in lines[0] and "C engine" in lines[0]

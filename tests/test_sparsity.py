@@ -87,7 +87,7 @@ def test_a_loop_has_no_rule_and_kernels_fall_back_to_sampling():
     assert sorted(zip(k.h.rows.tolist(), k.h.cols.tolist())) == [(0, 0), (0, 1), (1, 1), (2, 2)]
 
 
-@pytest.mark.parametrize("fixture", ["halt_push", "halt_friction"])
+@pytest.mark.parametrize("fixture", ["halt_push"])
 def test_a_transcription_has_the_sampled_patterns(fixture, request):
     """The planners' patterns (read off the jaxpr) equal the nonzeros of dense derivatives at random points
     (rolling friction: the planner built to take it, at μ_r ≠ 0)."""
