@@ -22,6 +22,25 @@ STATIONARY = 1e-4                 # predicted decrease of the violation, relativ
 WEIGHT = 1e6                      # multipliers ×WEIGHT: the Lagrangian's Hessian / WEIGHT is the constraints' alone
 
 
+def recover(sqp, st):
+    """The restoration from the SQP's state st: "infeasible" where it ends at a stationary point of the
+    violation; from a feasible point it ends at, the SQP starts afresh (ν, δ and the working set
+    forgotten); at most the option max_restorations a solve."""
+    st["restorations"] = st.get("restorations", 0) + 1
+    if st["restorations"] > sqp.o["max_restorations"]:
+        st["status"], st["reason"] = "failed", "the merit steps stalled again after every restoration"
+        return
+    outcome = restore(sqp, st)
+    sqp._evaluate(st)                        # with the multipliers zeroed
+    if outcome == "infeasible":
+        st["status"] = "infeasible"
+    elif outcome == "stalled":
+        st["status"], st["reason"] = "failed", "the feasibility restoration stalled"
+    else:
+        st.update(nu=1.0, stall=0, working=None, polished=False, qp_x=None, qp_y=None)
+        sqp.convex.reset()
+
+
 def restore(sqp, st) -> str:
     """Run the restoration from st["z"] (st["d"] its derivatives); st moves to its last accepted point
     (multipliers zeroed, iterations counted in st["it"]).  Returns "feasible", "infeasible" or "stalled"."""
@@ -36,8 +55,7 @@ def restore(sqp, st) -> str:
         if sqp.violation(d["ce"], d["ci"], z) <= sqp.o["feasibility_tol"]:
             return "feasible"
         c1 = sqp.l1(d["ce"], d["ci"])
-        l = np.concatenate([-d["ce"], np.full(mi, -np.inf), sqp.lo[sqp.bounded] - z[sqp.bounded]])
-        u = np.concatenate([-d["ce"], -d["ci"], sqp.hi[sqp.bounded] - z[sqp.bounded]])
+        l, u = sqp.linearised(d, z)
         p_data = _convexified(sqp, h, diag, zeta)
         step = _step(sqp, d, p_data, l, u, plain=not rejected)
         if step is None:

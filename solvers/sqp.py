@@ -22,7 +22,7 @@ from solvers.active_set import ActiveSetPolish
 from solvers.convexify import DELTA_MAX, DELTA_MIN, Ladder
 from solvers.elastic import ElasticQP
 from solvers.qp_osqp import OSQPBackend, QPSolution
-from solvers.restoration import restore
+from solvers.restoration import recover
 
 DEFAULTS = dict(max_iterations=200, feasibility_tol=1e-8, stationarity_tol=1e-6,
                 complementarity_tol=1e-6, armijo=1e-4, max_backtracks=12, nu_max=1e8,
@@ -361,23 +361,11 @@ class SQP:
                 and self._violation_stationary(st)):
             st["status"] = "infeasible"
 
-    def _restore(self, st):
-        """The feasibility restoration from st: "infeasible" where it ends at a stationary point of the
-        violation; from a feasible point it ends at, the SQP starts afresh (ν, δ and the working set
-        forgotten); at most max_restorations a solve."""
-        st["restorations"] = st.get("restorations", 0) + 1
-        if st["restorations"] > self.o["max_restorations"]:
-            st["status"], st["reason"] = "failed", "the merit steps stalled again after every restoration"
-            return
-        outcome = restore(self, st)
-        self._evaluate(st)                       # with the multipliers zeroed
-        if outcome == "infeasible":
-            st["status"] = "infeasible"
-        elif outcome == "stalled":
-            st["status"], st["reason"] = "failed", "the feasibility restoration stalled"
-        else:
-            st.update(nu=1.0, stall=0, working=None, polished=False, qp_x=None, qp_y=None)
-            self.convex.reset()
+    def linearised(self, d, z):
+        """(l, u): the bounds l ≤ [J_eq; J_in; I_bounded] dz ≤ u of the linearised constraints at z (derivatives d)."""
+        mi = self.sizes[2]
+        return (np.concatenate([-d["ce"], np.full(mi, -np.inf), self.lo[self.bounded] - z[self.bounded]]),
+                np.concatenate([-d["ce"], -d["ci"], self.hi[self.bounded] - z[self.bounded]]))
 
     def _violation_stationary(self, st):
         """Whether the linearised constraints admit no step (within the bounds) that reduces their
@@ -386,9 +374,7 @@ class SQP:
         n, me, mi, nb = self.sizes
         d, z = st["d"], st["z"]
         p_data = np.where(self.nlp.h.rows == self.nlp.h.cols, 1e-6, 0.0)
-        l = np.concatenate([-d["ce"], np.full(mi, -np.inf), self.lo[self.bounded] - z[self.bounded]])
-        u = np.concatenate([-d["ce"], -d["ci"], self.hi[self.bounded] - z[self.bounded]])
-        sol = self.elastic.solve(p_data, {**d, "g": np.zeros(n)}, l, u, 1.0)
+        sol = self.elastic.solve(p_data, {**d, "g": np.zeros(n)}, *self.linearised(d, z), 1.0)
         if sol.status not in ("solved", "inaccurate"):
             return True
         lin = self._linear_part(d, sol.x)
@@ -402,7 +388,7 @@ class SQP:
                 st = self.step(st)
             except FloatingPointError as e:     # no shift gives the QP the wanted inertia
                 if st["viol"] > self.o["feasibility_tol"]:
-                    self._restore(st)
+                    recover(self, st)
                 else:
                     st["status"], st["reason"] = "failed", str(e)
         return st
