@@ -34,12 +34,12 @@ PARAMS = {"w": jnp.asarray(2.0), "zero": jnp.asarray(0.0)}
 
 def dense(fn, z, p):
     """Dense Jacobians of the outputs and the Hessian of a random weighting of them, at z."""
-    outs = fn(z, p)
-    jac = [np.atleast_2d(np.asarray(jax.jacfwd(lambda v, i=i: fn(v, p)[i])(z))) for i in range(len(outs))]
+    outs = jax.eval_shape(fn, z, p)
+    jac = [np.atleast_2d(np.asarray(jax.jit(jax.jacfwd(lambda v, i=i: fn(v, p)[i]))(z))) for i in range(len(outs))]
     rng = np.random.default_rng(0)
-    weights = [jnp.asarray(rng.standard_normal(np.shape(o))) for o in outs]
+    weights = [jnp.asarray(rng.standard_normal(o.shape)) for o in outs]
     lag = lambda v: sum(jnp.sum(wt * o) for wt, o in zip(weights, fn(v, p)))   # noqa: E731
-    return jac, np.asarray(jax.hessian(lag)(z))
+    return jac, np.asarray(jax.jit(jax.hessian(lag))(z))
 
 
 def test_the_patterns_are_the_nonzeros_of_dense_derivatives_at_random_points():

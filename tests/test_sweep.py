@@ -7,6 +7,7 @@ import sys
 
 import pytest
 
+from jaxto import cli
 from jaxto.planning.sweep import parse_values
 from jaxto.problem import scenario
 
@@ -51,13 +52,19 @@ def test_sweep_on_a_cpu_by_default_loops_the_osqp_planner(tmp_path, halt):
         assert abs(out["peak_force"][i] - ref.peak_force) <= 1e-6
 
 
-def test_sweep_bad_input_exits_2(tmp_path):
-    r = run("sweep", "halt", "--param", "object.mas", "--values", "1:2:2", cache=tmp_path)
-    assert r.returncode == 2 and "object.mass" in r.stderr and "Traceback" not in r.stderr
-    r = run("sweep", "halt", "--param", "object.mass", "--values", "1:2", cache=tmp_path)
-    assert r.returncode == 2 and "START:STOP:COUNT" in r.stderr
-    r = run("sweep", "halt", "--param", "object.mass", "--values=-1:2:2", cache=tmp_path)
-    assert r.returncode == 2 and "object.mass" in r.stderr
+def _main(capsys, *args):
+    """`jaxto ARGS` in this process: (exit code, stderr)."""
+    code = cli.main(list(args))
+    return code, capsys.readouterr().err
+
+
+def test_sweep_bad_input_exits_2(capsys):
+    code, err = _main(capsys, "sweep", "halt", "--param", "object.mas", "--values", "1:2:2")
+    assert code == 2 and "object.mass" in err and "Traceback" not in err
+    code, err = _main(capsys, "sweep", "halt", "--param", "object.mass", "--values", "1:2")
+    assert code == 2 and "START:STOP:COUNT" in err
+    code, err = _main(capsys, "sweep", "halt", "--param", "object.mass", "--values=-1:2:2")
+    assert code == 2 and "object.mass" in err
 
 
 def test_parse_values():
@@ -66,6 +73,6 @@ def test_parse_values():
         parse_values("0:1:0")
 
 
-def test_sweep_bad_lanes_exits_2(tmp_path):
-    r = run("sweep", "halt", "--param", "object.mass", "--values", "1:2:2", "--lanes", "-1", cache=tmp_path)
-    assert r.returncode == 2 and "--lanes" in r.stderr and "Traceback" not in r.stderr
+def test_sweep_bad_lanes_exits_2(capsys):
+    code, err = _main(capsys, "sweep", "halt", "--param", "object.mass", "--values", "1:2:2", "--lanes", "-1")
+    assert code == 2 and "--lanes" in err and "Traceback" not in err

@@ -22,11 +22,12 @@ def test_jacobians_match_central_differences(small):
     rng = np.random.default_rng(0)
     x = tr.coasting_guess(p) + 0.1 * rng.standard_normal(tr.n)
     x = x.at[tr.n_knot_vars:].set(jnp.abs(x[tr.n_knot_vars:]) + 0.05)
+    h = 1e-6
+    steps = h * np.eye(tr.n)
     for fn in (tr.eq, tr.ineq, lambda x_, p_: jnp.atleast_1d(tr.objective(x_, p_))):
         J = np.asarray(jax.jacfwd(fn)(x, p))
-        h = 1e-6
-        fd = np.stack([(np.asarray(fn(x.at[k].add(h), p)) - np.asarray(fn(x.at[k].add(-h), p))) / (2 * h)
-                       for k in range(tr.n)], axis=1)
+        at = jax.jit(jax.vmap(fn, in_axes=(0, None)))        # fn at every perturbed point, one call
+        fd = (np.asarray(at(x + steps, p)) - np.asarray(at(x - steps, p))).T / (2 * h)
         np.testing.assert_allclose(J, fd, atol=1e-6, rtol=1e-6)
 
 

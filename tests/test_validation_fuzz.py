@@ -1,17 +1,18 @@
 """Property tests: garbage scenarios never escape as anything but a one-line ScenarioError.
 
 Many examples go through ``scenario.parse`` / ``scenario.load``; a handful through the real
-``jaxto plan`` subprocess, which must exit 2 with one line on stderr and no traceback.
+``jaxto plan`` command (run in this process), which must exit 2 with one line on stderr and no traceback.
 """
+import contextlib
 import copy
-import subprocess
-import sys
+import io
 import tempfile
 from pathlib import Path
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from jaxto import cli
 from jaxto.problem import scenario
 
 RAW = [scenario.read("halt"), scenario.read("halt_push")]
@@ -138,11 +139,13 @@ def surely_bad(draw):
 @given(data=surely_bad())
 def test_cli_on_garbage_exits_2_with_one_line(data):
     path = write(data)
+    out, err = io.StringIO(), io.StringIO()
     try:
-        r = subprocess.run([sys.executable, "-m", "jaxto", "plan", str(path), "--json"],
-                           capture_output=True, text=True, timeout=120)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = cli.main(["plan", str(path), "--json"])
     finally:
         path.unlink()
-    assert r.returncode == 2 and r.stdout == "", (r.returncode, r.stderr)
-    assert r.stderr.startswith(f"jaxto: error: {path}: ") and r.stderr.count("\n") == 1, r.stderr
-    assert "Traceback" not in r.stderr
+    out, err = out.getvalue(), err.getvalue()
+    assert code == 2 and out == "", (code, err)
+    assert err.startswith(f"jaxto: error: {path}: ") and err.count("\n") == 1, err
+    assert "Traceback" not in err

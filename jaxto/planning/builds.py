@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from concurrent.futures import ThreadPoolExecutor
 
 import jax
 import jax.numpy as jnp
@@ -100,10 +101,13 @@ class Build:
         others ahead of time at the shapes and types of `params`; each falls back to its jitted
         function for arguments of other shapes or types."""
         np_params = jax.tree_util.tree_map(np.asarray, params)
+        fns = {k: self.start if k == "start" else getattr(self.kernels, k) for k in names}
+        args = {k: (np_params,) if k == "start" else self.kernels.arguments(np_params)[k] for k in names}
+        todo = [k for k in names if k not in executables]
+        with ThreadPoolExecutor(max(1, len(todo))) as pool:   # XLA compiles without the GIL: side by side
+            compiled = dict(zip(todo, pool.map(lambda k: store.compile_whole(fns[k], args[k], store.QUICK), todo)))
         for k in names:
-            fn = self.start if k == "start" else getattr(self.kernels, k)
-            args = (np_params,) if k == "start" else self.kernels.arguments(np_params)[k]
-            wrapped = _Compiled(executables[k] if k in executables else store.compile_whole(fn, args), fn)
+            wrapped = _Compiled(executables[k] if k in executables else compiled[k], fns[k])
             if k == "start":
                 self.start = wrapped
             else:

@@ -12,12 +12,14 @@ compilation cache).  It must be writable by you alone: executables are loaded fr
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
 import platform
 import sys
 import tempfile
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -172,18 +174,41 @@ def _initialize_lapack():
     linalg.initialize_lapack()
 
 
-def compile_whole(fn, args):
+# XLA's backend optimisation off: the planner's kernels (straight-line code of small fused loops)
+# compile in about two thirds of the time and run as fast (docs/startup.md)
+QUICK = {"xla_backend_optimization_level": 0}
+
+
+def compile_whole(fn, args, options=None):
     """The jitted fn compiled ahead of time at args, by XLA itself and not from JAX's persistent
     compilation cache (an executable read from there is not whole once serialised again): under a
     compiler option of its own (at its default value), so that no entry of that cache has its key,
-    and with nothing written to that cache meanwhile."""
+    and with nothing written to that cache meanwhile.  options: more XLA options (`QUICK`)."""
+    with _no_cache_writes():
+        return fn.lower(*args).compile({"xla_embed_ir_in_executable": False, **(options or {})})
+
+
+_writes_off = {"depth": 0, "keep": None, "lock": threading.Lock()}
+
+
+@contextlib.contextmanager
+def _no_cache_writes():
+    """Nothing written to JAX's persistent cache while inside, from any thread (re-entrant: the
+    setting comes back when the last compile that turned it off ends)."""
     import jax
-    keep = jax.config.jax_persistent_cache_min_compile_time_secs
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", float("inf"))
+    w = _writes_off
+    with w["lock"]:
+        if w["depth"] == 0:
+            w["keep"] = jax.config.jax_persistent_cache_min_compile_time_secs
+            jax.config.update("jax_persistent_cache_min_compile_time_secs", float("inf"))
+        w["depth"] += 1
     try:
-        return fn.lower(*args).compile({"xla_embed_ir_in_executable": False})
+        yield
     finally:
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", keep)
+        with w["lock"]:
+            w["depth"] -= 1
+            if w["depth"] == 0:
+                jax.config.update("jax_persistent_cache_min_compile_time_secs", w["keep"])
 
 
 class Executable:
