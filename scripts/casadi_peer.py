@@ -16,10 +16,18 @@ Conventions (docs/formulation.md):
   * for dimension < 3 with 3-vectors in the file, the axis of largest |ydot0| is kept,
     plus the remaining axes in x, y, z order (2-D of a y-motion: (x, y)).
 
-Two variants of the formulation that jaxto does not offer, for scripts/paper_variants.py: the desired
-force of each stage as a decision variable (``desired=(low, high, weight)``: bounds in N and a cost of
-weight per N) and the goal position imposed at the hand-over knot, the end of the halting stage
-(``goal_stage=-1``), instead of the last knot.
+Variants of the formulation that jaxto does not offer, for scripts/paper_variants.py (keyword arguments
+of `build`; none given: the canonical formulation):
+  * ``desired=(low, high, weight)``: the desired force of the stages in ``free_stages`` (default both) a
+    decision variable within [low, high] N at a cost of weight per N (the others keep the file's);
+  * ``goal_stage=-1``: the goal position imposed at the hand-over knot (the end of the halting stage)
+    instead of the last knot;
+  * ``priced="contact"``: the duration cost (cost.duration) on the contact phases only;
+  * ``contact_time=T``: the contact phases' total time fixed at T s;
+  * ``horizon=(low, high)``: the whole motion's time Σ n_p ΔT_p within [low, high] s;
+  * ``dt_free=(low, high)``: the free phases' ΔT bounds in place of timing.dt;
+  * ``push_per_m=k``: the pushing stage's desired force k N/m times the distance from the object's
+    position at the hand-over knot to the goal.
 
 CLI:  python scripts/casadi_peer.py SCENARIO.toml [--repeat N] [--no-expand] [--agnostic]
 """
@@ -73,7 +81,8 @@ def _tangents(n):
 class Peer:
     """The NLP built once for one scenario; `solve()` runs IPOPT from the default guess."""
 
-    def __init__(self, scn, expand=True, agnostic=None, desired=None, goal_stage=1):
+    def __init__(self, scn, expand=True, agnostic=None, desired=None, free_stages=(-1, 1), goal_stage=1,
+                 priced="all", contact_time=None, horizon=None, dt_free=None, push_per_m=None):
         self.scn = scn
         method = scn.get("method", "aware")
         self.agnostic = (method == "agnostic") if agnostic is None else bool(agnostic)
@@ -125,8 +134,11 @@ class Peer:
         alpha = {l: x[7 * nk + P + j] for j, l in enumerate(stages)}
         fd_var = {l: x[7 * nk + P + len(stages) + j] for j, l in enumerate(stages) if desired is not None}
         if desired is not None:
-            fd_l = {l: fd_var[l] * n for l in stages}
+            fd_l = {l: (fd_var[l] if l in free_stages else _stage_value(frc["desired"], l)) * n for l in stages}
+        h_knot = next((i for i in range(1, N + 1) if kstage[i - 1] == -1 and kstage[i] == 1), None)
         Y, Yd, C, Cd, Cdd, F, Fd = (blk[nm] for nm in NAMES)
+        if push_per_m is not None:
+            fd_l[1] = push_per_m * ca.dot(ca.DM(n), ca.DM(vec(scn["goal"]["position"])) - Y[:, h_knot]) * n
         lbx, ubx = np.full(nx, -np.inf), np.full(nx, np.inf)
 
         def idx(nm, i):            # indices of knot i of block nm in x
@@ -170,8 +182,12 @@ class Peer:
             J += w_f * h / 2 * (ca.sumsqr(F[:, i]) + ca.sumsqr(F[:, j]))
         J += w_a * sum(-l * alpha[l] for l in stages)
         if desired is not None:
-            J += desired[2] * sum(fd_var.values())
-        J += w_T * sum(self.phase_n[p] * dT[p] for p in range(P))
+            J += desired[2] * sum(fd_var[l] for l in stages if l in free_stages)
+        J += w_T * sum(self.phase_n[p] * dT[p] for p in range(P) if priced == "all" or self.phase_contact[p])
+        if horizon is not None:
+            add(sum(self.phase_n[p] * dT[p] for p in range(P)), *horizon)
+        if contact_time is not None:
+            add(sum(self.phase_n[p] * dT[p] for p in range(P) if self.phase_contact[p]), contact_time, contact_time)
 
         tans = _tangents(n)
         for i in range(N + 1):
@@ -214,9 +230,15 @@ class Peer:
             at = N if goal_stage == 1 else next(i for i in range(1, N + 1) if kstage[i - 1] == -1 and kstage[i] == 1)
             fix("y", at, vec(goal["position"]))
         lbx[7 * nk:7 * nk + P], ubx[7 * nk:7 * nk + P] = dtlo, dthi
+        if dt_free is not None:
+            for p in range(P):
+                if not self.phase_contact[p]:
+                    lbx[7 * nk + p], ubx[7 * nk + p] = dt_free
         lbx[7 * nk + P:7 * nk + P + len(stages)], ubx[7 * nk + P:7 * nk + P + len(stages)] = alo, ahi
         if desired is not None:
-            lbx[7 * nk + P + len(stages):], ubx[7 * nk + P + len(stages):] = desired[0], desired[1]
+            for j, l in enumerate(stages):                     # a stage not freed keeps the file's
+                k = 7 * nk + P + len(stages) + j
+                lbx[k], ubx[k] = (desired[0], desired[1]) if l in free_stages else (_stage_value(frc["desired"], l),) * 2
 
         # ---- default initial guess
         t = 0.05 * np.arange(N + 1)
@@ -267,10 +289,10 @@ class Peer:
         return res
 
 
-def build(scenario: dict, expand: bool = True, agnostic=None, desired=None, goal_stage=1) -> Peer:
-    """Build the NLP once for a parsed scenario; agnostic=None follows scenario['method']; desired and
-    goal_stage: the variants of the module's docstring (None and 1: the canonical formulation)."""
-    return Peer(scenario, expand=expand, agnostic=agnostic, desired=desired, goal_stage=goal_stage)
+def build(scenario: dict, expand: bool = True, agnostic=None, **variant) -> Peer:
+    """Build the NLP once for a parsed scenario; agnostic=None follows scenario['method']; variant: the
+    variants of the module's docstring (none given: the canonical formulation)."""
+    return Peer(scenario, expand=expand, agnostic=agnostic, **variant)
 
 
 def main(argv=None):

@@ -17,7 +17,13 @@ the default first guess, and is scored on those statements:
 - transcriptions jaxto does not offer, in the CasADi peer (scripts/casadi_peer.py, IPOPT): the
   desired force of each stage a decision variable within [1, 200] N at 0.03 per N (also with the
   object starting at 0.2 m, so that it reaches the narrowest boxes in time), and the goal imposed
-  at the end of the halting stage; the peer also re-solves `halt_push_paper`.
+  at the end of the halting stage; the peer also re-solves `halt_push_paper`;
+- in the peer, on `halt_push_paper`: f_d free at 0.1 per N with its duration cost (also with the
+  object starting at 0.3 m), the duration cost on the contact phases only, the contact fixed at
+  2 s, the free phase's ΔT up to 0.5 s, a push whose f_d grows with its distance; in jaxto, the
+  workspace 0.9 ± w m around the end-effector's start;
+- a limit on the whole motion's time (2.5 s, the "robot" frame, no duration cost, a 6 N push),
+  alone and with the halting stage's f_d (or both stages') free at 0.1 per N, in the peer.
 
     python scripts/paper_variants.py [--only NAME ...] [--json FILE]
 
@@ -67,6 +73,23 @@ def far_end_nearer(raw, w, y):
     _axis_set(raw, "initial", "position", 0.2)
 
 
+def far_end_from(start):
+    """far_end with the object starting at y = start [m]."""
+    def frame(raw, w, y):
+        far_end(raw, w, y)
+        _axis_set(raw, "initial", "position", start)
+    return frame
+
+
+def ee_box(raw, w, y):
+    """The workspace reaching w either side of the end-effector's start at y = 0.9 m (the end-effector's
+    travel from its start), y* from the object's start at the origin."""
+    _axis_set(raw, "robot", "workspace_lo", 0.9 - w)
+    _axis_set(raw, "robot", "workspace_hi", 0.9 + w)
+    _axis_set(raw, "initial", "ee_position", 0.9)
+    _axis_set(raw, "goal", "position", y)
+
+
 def box_centre(raw, w, y):
     _axis_set(raw, "robot", "workspace_lo", 0.75 - w / 2)
     _axis_set(raw, "robot", "workspace_hi", 0.75 + w / 2)
@@ -114,6 +137,26 @@ CANDIDATES = {
     "goal at halt": ("far end, y_N = y* at the end of the halting stage (peer)", far_end, canonical, "peer",
                      {"goal_stage": -1}),
     "peer check": ("halt_push_paper in the peer", far_end, _as_is, "peer", {}),
+    "free f_d + w_T": ("halt_push_paper, f_d per stage in [1, 200] N at 0.1/N (peer)", far_end, _as_is, "peer",
+                       {"desired": (1.0, 200.0, 0.1)}),
+    "free f_d + w_T, from 0.3 m": ("the same, the object starting at y = 0.3 m (peer)", far_end_from(0.3), _as_is,
+                                   "peer", {"desired": (1.0, 200.0, 0.1)}),
+    "contact priced": ("halt_push_paper, w_T on the contact phases only (peer)", far_end, _as_is, "peer",
+                       {"priced": "contact"}),
+    "contact 2 s": ("halt_push_paper, the contact fixed at 2 s (peer)", far_end, _as_is, "peer", {"contact_time": 2.0}),
+    "free ΔT to 0.5 s": ("halt_push_paper, the free phase's ΔT up to 0.5 s (peer)", far_end, _as_is, "peer",
+                         {"dt_free": (0.005, 0.5)}),
+    "push ∝ distance": ("halt_push_paper, f_d,+1 = 20 N/m × the push's distance (peer)", far_end, _as_is, "peer",
+                        {"push_per_m": 20.0}),
+    "EE box": ("halt_push_paper, the workspace 0.9 ± w m around the end-effector's start", ee_box, _as_is, "jaxto", {}),
+    "horizon": ("y* back from 0.95 m, w_T = 0, 6 N push, the motion within 2.5 s (peer)", robot,
+                costs(push=6.0), "peer", {"horizon": (0.0, 2.5)}),
+    "horizon + free halt f_d": ("the same, f_d,−1 in [1, 200] N at 0.1/N (peer)", robot, costs(push=6.0), "peer",
+                                {"horizon": (0.0, 2.5), "desired": (1.0, 200.0, 0.1), "free_stages": (-1,)}),
+    "horizon + free f_d": ("the same, f_d of both stages free (peer)", robot, costs(push=6.0), "peer",
+                           {"horizon": (0.0, 2.5), "desired": (1.0, 200.0, 0.1)}),
+    "horizon 3 s + free halt f_d": ("horizon + free halt f_d within 3 s (peer)", robot, costs(push=6.0), "peer",
+                                    {"horizon": (0.0, 3.0), "desired": (1.0, 200.0, 0.1), "free_stages": (-1,)}),
 }
 
 
