@@ -350,6 +350,20 @@ def _differentiable(name, j):
     return name not in ZERO_DERIVATIVE
 
 
+def _broadcast(prm, x):
+    idx = [1] * len(prm["shape"])
+    for i, d in enumerate(prm["broadcast_dimensions"]):
+        idx[d] = x.shape[i]
+    return np.broadcast_to(x.reshape(idx), prm["shape"])
+
+
+# shape operations evaluated in NumPy (each one JAX evaluates eagerly is compiled first)
+_NUMPY_SHAPED = {"broadcast_in_dim": _broadcast,
+                 "reshape": lambda prm, x: x.reshape(prm["new_sizes"]),
+                 "squeeze": lambda prm, x: np.squeeze(x, tuple(prm["dimensions"])),
+                 "transpose": lambda prm, x: x.transpose(prm["permutation"])}
+
+
 def _evaluate(eqn, values):
     """The outputs (a list) of one equation at concrete inputs: NumPy for the cheap ones, else JAX."""
     name = eqn.primitive.name
@@ -359,6 +373,10 @@ def _evaluate(eqn, values):
         out = np.asarray(values[0]).astype(eqn.params["new_dtype"])
     elif name == "select_n":
         out = np.choose(np.asarray(values[0]).astype(int), values[1:])
+    elif name in _NUMPY_SHAPED:
+        out = _NUMPY_SHAPED[name](eqn.params, *map(np.asarray, values))
+    elif name in ("div", "pow") and all(np.issubdtype(np.asarray(v).dtype, np.floating) for v in values):
+        out = (np.divide if name == "div" else np.power)(*values)
     else:
         params = eqn.primitive.get_bind_params(eqn.params)
         subfuns, params = params if isinstance(params, tuple) else ((), params)     # older JAX: (subfuns, params)
