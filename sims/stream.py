@@ -10,8 +10,11 @@ interpolation of each left the tip 0.1 mm and 5 mm/s off its reference after a t
 every other field linearly. `splice` switches to a newer
 plan from a step on, blending the rows over a short window so that the command has no jump
 (a re-plan starts from the old reference's position and velocity at the switch, so that only
-accelerations and forces need the blend). Every per-row field is streamed and blended alike, the
-joint rows of an arm's reference (sims.arm.controller.ArmReference) included.
+accelerations and forces need the blend): the tip's curve switches to the new plan at once, with what
+it starts off from the old one faded out as one curve (position, velocity, acceleration: a linear blend
+of each is no curve, and left the arm's tip 1.7 mm behind its reference after the hold's hand-over to
+the first plan), the forces and gains cross-faded. Every per-row field is streamed and spliced alike,
+the joint rows of an arm's reference (sims.arm.controller.ArmReference: q, q̇, q̈) included.
 """
 from __future__ import annotations
 
@@ -62,16 +65,40 @@ def stream(ref: Reference, timestep, rate=STREAM_RATE) -> Reference:
 
 
 def splice(old: Reference, new: Reference, k, timestep, blend=BLEND) -> Reference:
-    """Rows of `old` before step k, of `new` from k + blend on, a linear cross-fade in between.
+    """Rows of `old` before step k, of `new` from k on, what `new` starts off from `old` faded out over `blend`.
 
-    `new` is a full-length Reference whose rows before k are ignored. The scalars (k_free,
-    normal, contact time, speed) come from `new`."""
+    A curve (position x, velocity ẋ, acceleration: CURVES) takes `new` from k on plus the offset
+    e(τ) = Δ₀ + Δ̇₀ τ (Δ₀, Δ̇₀: old − new at k, τ = t − t_k) faded out by g = 1 − w, w the quintic
+    smoothstep over the blend (w, ẇ, ẅ zero at its ends), differentiated as one curve:
+    x = x_new + g e, ẋ = ẋ_new + g Δ̇₀ + ġ e, ẍ = ẍ_new + 2 ġ Δ̇₀ + g̈ e; so the played position,
+    velocity and feed-forward agree through the switch, and a plan that starts at the old command's
+    position and velocity (a re-plan) takes over at once, its acceleration from k on. Every other per-row
+    field (force, gains) is cross-faded linearly in w. `new` is a full-length Reference whose rows
+    before k are ignored. The scalars (k_free, normal, contact time, speed) come from `new`."""
     steps = old.fn.shape[0]
-    w = np.clip((np.arange(steps) - k) / max(blend / timestep, 1.0), 0.0, 1.0).astype(np.float32)
-    w[:k] = 0.0
+    h = max(blend / timestep, 1.0) * timestep                     # the blend's length [s]
+    tau = np.maximum(np.arange(steps) - k, 0) * timestep
+    s = np.clip(tau / h, 0.0, 1.0)
+    g = 1.0 - s**3 * (10 - 15 * s + 6 * s**2)
+    dg = -30 * s**2 * (1 - s) ** 2 / h
+    ddg = -60 * s * (1 - s) * (1 - 2 * s) / h**2
+    before = np.arange(steps) < k
 
-    def mix(a, b):
-        ww = w if a.ndim == 1 else w[:, None]
-        return (1 - ww) * a + ww * b
+    def col(weight, like):
+        return weight if like.ndim == 1 else weight[:, None]
 
-    return new._replace(**{f: mix(getattr(old, f), getattr(new, f)) for f in _rows(new)})
+    def f64(ref, f):
+        return np.asarray(getattr(ref, f), np.float64)
+
+    out = {f: f64(old, f) + col(1.0 - g, f64(old, f)) * (f64(new, f) - f64(old, f)) for f in _rows(new)}
+    for p, v, acc in CURVES:
+        if p not in out:
+            continue
+        d0, dd0 = f64(old, p)[k] - f64(new, p)[k], f64(old, v)[k] - f64(new, v)[k]
+        e = d0 + tau[:, None] * dd0
+        out[p] = f64(new, p) + col(g, e) * e
+        out[v] = f64(new, v) + col(g, e) * dd0 + col(dg, e) * e
+        out[acc] = f64(new, acc) + 2 * col(dg, e) * dd0 + col(ddg, e) * e
+        for f in (p, v, acc):
+            out[f][before] = f64(old, f)[before]
+    return new._replace(**{f: out[f].astype(np.asarray(getattr(new, f)).dtype) for f in out})

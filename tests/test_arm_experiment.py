@@ -7,8 +7,9 @@ import pytest
 
 from jaxto import cli
 from jaxto.studies import experiment
-from sims import friction, stream
+from sims import controller, friction, stream
 from sims.arm import c_engine
+from sims.arm import controller as arm_controller
 from sims.arm.scene import ArmScene
 from sims.arm.stepping import ArmCStepper
 
@@ -66,8 +67,24 @@ def test_streaming_and_splicing_carry_the_joint_rows(arm_hold):
     sp = stream.splice(a, s, k, sc.timestep)
     np.testing.assert_array_equal(sp.q[:k + 1], a.q[:k + 1])
     np.testing.assert_allclose(sp.q[k + blend:], s.q[k + blend:])
-    w = ((np.arange(k, k + blend) - k) / blend)[:, None]
-    np.testing.assert_allclose(sp.q[k:k + blend], (1 - w) * a.q[k:k + blend] + w * s.q[k:k + blend], atol=1e-6)
+    x = ((np.arange(k, k + blend) - k) / blend)[:, None]
+    g = 1 - x**3 * (10 - 15 * x + 6 * x**2)                         # the offset at k faded out
+    offset = (a.q[k] - s.q[k]) + x * stream.BLEND * (a.qd[k] - s.qd[k])
+    np.testing.assert_allclose(sp.q[k:k + blend], s.q[k:k + blend] + g * offset, atol=1e-6)
+
+
+def test_the_feed_forward_is_the_mean_acceleration_over_a_tick(arm_hold):
+    sc, a = arm_hold
+    dt, t = sc.timestep, np.arange(len(a.fn)) * sc.timestep
+    qd = (0.3 * np.sin(40 * t))[:, None] * np.ones(7)
+    ref = a._replace(qd=qd.astype(np.float32), qdd=(12 * np.cos(40 * t))[:, None] * np.ones((1, 7)))
+    clock = controller.start_clock(np, 3)
+    for k in (100, 437):
+        row = arm_controller.row_at(np, ref, clock, k * dt, dt)
+        hold = arm_controller.CONTROL_PERIOD                     # the torques are held this long
+        mean = 0.3 * (np.sin(40 * (k * dt + hold)) - np.sin(40 * k * dt)) / hold
+        np.testing.assert_allclose(row.qdd, mean, rtol=1e-5, atol=1e-5)
+        assert abs(mean - ref.qdd[k, 0]) > 0.5                   # not the row at the tick's start
 
 
 def test_the_segment_stepper_replays_the_one_shot_rollout(arm_hold):

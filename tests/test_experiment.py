@@ -54,7 +54,7 @@ def test_rolling_friction_impulse_equals_the_momentum_change_in_the_c_engine():
     assert estimation.fit(ts, ys).friction == pytest.approx(0.02, rel=2e-3)   # ε-smoothing of the law only
 
 
-def test_stream_interpolates_200hz_samples_and_splice_blends_without_a_jump():
+def test_stream_interpolates_200hz_samples_and_splice_fades_the_offset_as_one_curve():
     sc = Scene()
     steps = 400
     a = stream.hold(0.5 * U, -U, 20.0, sc.timestep, steps)
@@ -69,12 +69,29 @@ def test_stream_interpolates_200hz_samples_and_splice_blends_without_a_jump():
                                - 0.25 * (b.cd[0:-10:10] + b.cd[10::10]), atol=1e-4)
     np.testing.assert_allclose(s.cd[1:-1], np.gradient(s.c, sc.timestep, axis=0)[1:-1], atol=2e-3)   # consistent
     k, blend = 100, int(round(stream.BLEND / sc.timestep))
+    s = s._replace(fn=np.linspace(0.0, 8.0, steps).astype(np.float32))
     sp = stream.splice(a, s, k, sc.timestep)
-    np.testing.assert_array_equal(sp.c[:k + 1], a.c[:k + 1])
+    np.testing.assert_array_equal(sp.c[:k + 1], a.c[:k + 1])   # the old rows until k, the new curve starts there
+    np.testing.assert_allclose(sp.cd[k], a.cd[k], atol=1e-6)
     np.testing.assert_allclose(sp.c[k + blend:], s.c[k + blend:])
-    w = (np.arange(k, k + blend) - k) / blend                   # a linear cross-fade in between
-    np.testing.assert_allclose(sp.c[k:k + blend], (1 - w)[:, None] * a.c[k:k + blend] + w[:, None] * s.c[k:k + blend],
-                               atol=1e-6)
+    tau = (np.arange(k, k + blend) - k) * sc.timestep
+    x = tau / stream.BLEND
+    w = (x**3 * (10 - 15 * x + 6 * x**2))[:, None]              # the quintic smoothstep
+    offset = (a.c[k] - s.c[k]) + tau[:, None] * (a.cd[k] - s.cd[k])
+    np.testing.assert_allclose(sp.c[k:k + blend], s.c[k:k + blend] + (1 - w) * offset, atol=1e-6)
+    np.testing.assert_allclose(sp.fn[k:k + blend], (1 - w[:, 0]) * a.fn[k:k + blend] + w[:, 0] * s.fn[k:k + blend],
+                               atol=1e-5)                          # the force cross-faded
+    dt, k = 1e-5, 1000                                            # fine rows: a difference quotient checks the curve
+    t = np.arange(4000) * dt
+    old = stream.hold(0.5 * U, -U, 20.0, dt, 4000)
+    new = old._replace(c=(0.5 + 0.01 * np.sin(7 * t))[:, None] * U, cd=(0.07 * np.cos(7 * t))[:, None] * U,
+                       cdd=(-0.49 * np.sin(7 * t))[:, None] * U)
+    fine = stream.splice(old, new, k, dt)
+    inside = np.r_[2:k - 1, k + 2:k + 1998, k + 2002:3998]             # the rows off the fade's two ends
+    np.testing.assert_allclose(fine.cd[inside], np.gradient(fine.c, dt, axis=0)[inside], atol=1e-6)
+    np.testing.assert_allclose(fine.cdd[inside], np.gradient(fine.cd, dt, axis=0)[inside], atol=1e-3)
+    assert np.abs(fine.cdd[k:] - new.cdd[k:]).max() > 1.0      # the fade is a real acceleration, in the feed-forward
+
 
 def test_mjx_stepper_agrees_with_the_c_stepper_with_friction():
     sc = Scene(rolling_friction=0.01)

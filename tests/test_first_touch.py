@@ -7,8 +7,8 @@ from jaxto.studies import experiment
 from sims import controller, stream
 
 # the measured peak (MuJoCo's contact force at every step) against the planned peak: the point within 25 %; the arm
-# does not reach that yet (3.0x at 0.66 m/s, docs/known-issues.md), and is held where it stands
-BOUND = {"point": 1.25, "arm": 3.5}
+# does not reach that at 0.66 m/s (2.4x: its first touch at 9.3 mm/s, docs/known-issues.md), and is held where it stands
+BOUND = {"point": 1.25, "arm": 2.5}
 PARTS = ("estimate_speed", "plan_speed", "streaming_speed", "tracking_speed")
 
 
@@ -34,6 +34,9 @@ def test_the_breakdown_sums_to_the_measured_closing_speed(closed_loop):
     assert touch["closing_speed"] > 0                        # the object met the tip: it was closing
     assert sum(touch[k] for k in PARTS) == pytest.approx(touch["closing_speed"], abs=1e-9)
     assert abs(touch["estimate_position_at_touch"]) < 3e-3 and touch["plans_before"] >= 2
+    # the controller follows the re-planned reference (its take-overs one curve, the arm's joint rows IK of it,
+    # the feed-forward the tick's mean): under 1.5 mm/s of tracking error at the touch on both robots
+    assert abs(touch["tracking_speed"]) < 1.5e-3, touch
 
 
 def test_the_touch_playback_coasts_from_the_contact_row_until_contact_is_measured():

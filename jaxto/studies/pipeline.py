@@ -13,7 +13,9 @@ Times run from the moment the object enters the tracking window:
   position and velocity at t⁺ (so the command stays continuous), from the new task's default guess
   (jaxto.problem.guess: consistent with that state; the previous plan, made for an earlier state and
   estimate, was a poor start: from it the SQP mostly ended at the iteration cap); from t⁺ the new
-  plan takes over (a BLEND-long cross-fade). A plan that did not converge is dropped (the previous
+  plan takes over (sims.stream.splice: its tip curve at once, what it starts off from the command faded out
+  over BLEND, its forces and gains cross-faded; the arm's joint rows then by IK of the spliced curve, so that
+  they stay that curve's). A plan that did not converge is dropped (the previous
   one plays on). Re-planning stops at the first measured contact, or once the current plan's
   contact is less than COMMIT after t⁺.
 
@@ -243,9 +245,11 @@ class Pipeline:
         B, n, mass = len(members), -self.u, sc.object_mass
         q0, v0 = self.start_state(speed)
         stepper = sims.engines.stepper(sc, self.engine, np.tile(q0, (B, 1)), np.tile(v0, (B, 1)), seg, PLAYBACK, LATCH)
-        hold = sc.adapt(stream.hold(self.c0, n, mass, dt, T, ee_mass=sc.ee_mass))     # adapt: the arm's joint rows
-        comp = sc.adapt(controller.compliance(self.c0, COMPLIANCE_STIFFNESS, mass, n, T))
-        refs = [comp if m.kind == "compliance" else hold for m in members]
+        hold = stream.hold(self.c0, n, mass, dt, T, ee_mass=sc.ee_mass)
+        comp = controller.compliance(self.c0, COMPLIANCE_STIFFNESS, mass, n, T)
+        cartesian = [comp if m.kind == "compliance" else hold for m in members]   # streamed and spliced as such
+        adapted = {id(r): sc.adapt(r) for r in (hold, comp)}                        # adapt: the arm's joint rows
+        refs = [adapted[id(r)] for r in cartesian]
         aware = [b for b, m in enumerate(members) if m.kind == "aware"]
         rngs = [np.random.default_rng([seed, b]) for b in range(B)]
         samples = [([], []) for _ in range(B)]
@@ -313,8 +317,9 @@ class Pipeline:
             for b, (tk, p) in got.items():
                 attempts.append((b, t_switch, p.status, p.iterations))
                 if p.status == "converged" or first:
-                    new = stream.stream(scenes.reference(p, sc, T, start=t_switch), dt)
-                    refs[b] = stream.splice(refs[b], new, k_switch, dt)
+                    new = stream.stream(scenes.reference(p, sc, T, start=t_switch, adapt=False), dt)
+                    cartesian[b] = stream.splice(cartesian[b], new, k_switch, dt)
+                    refs[b] = sc.adapt(cartesian[b])    # the arm's joint rows by IK of the curve it plays
                     plans[b].append((t_switch, p))
                     fits[b].append((t_switch, fitted[b]))
                     tasks[b], contact_at[b] = tk, t_switch + p.contact_start

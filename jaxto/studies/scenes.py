@@ -105,12 +105,13 @@ def steps_for(plans, sc, hold=1.0) -> int:
     return int(math.ceil((max(p.time[-1] for p in plans) + hold) / sc.timestep))
 
 
-def reference(plan, sc, steps, start=0.0) -> controller.Reference:
+def reference(plan, sc, steps, start=0.0, adapt=True) -> controller.Reference:
     """The plan's Reference, with its contact time, planned object speed and the planned object's acceleration
     over the last free step (its coast: the rolling friction), for the playbacks.
 
     start: the time (a multiple of the timestep) at which the plan's clock starts; rows before it
-    hold the plan's first knot."""
+    hold the plan's first knot. adapt: the scene's reference (`sc.adapt`: the arm's joint rows); False: the
+    Cartesian one (for a caller that streams and splices it before adapting)."""
     n = plan.normal
     ref = controller.playback(plan.time + start, plan.traj["c"], plan.traj["cd"],
                               plan.traj["f"] @ n, plan.traj["fd"] @ n, plan.stiffness, n, plan.mass,
@@ -119,7 +120,7 @@ def reference(plan, sc, steps, start=0.0) -> controller.Reference:
     coast = (plan.traj["yd"][i] - plan.traj["yd"][i - 1]) / (plan.time[i] - plan.time[i - 1])
     ref = ref._replace(contact_time=np.float32(plan.contact_start + start), speed=np.float32(-plan.traj["yd"][0] @ n),
                        coast=np.asarray(coast, np.float32))
-    return sc.adapt(ref)
+    return sc.adapt(ref) if adapt else ref
 
 
 def compliance(sc, params, stiffness, steps):

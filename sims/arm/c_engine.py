@@ -19,8 +19,8 @@ def tick(m, d, scene, ref: ArmReference, clock, k, playback, y_start, sense, wor
     (100 Hz) and the latch on it (if latch_on_sensor), the playback clock, the torques into d.ctrl (held until
     the next tick).
 
-    work: (jacp, jacr, M) buffers (`work_buffers`). Returns (clock, the sensed n·f or None)."""
-    jacp, jacr, M = work
+    work: (jacp, jacr, M, J̇p, J̇r) buffers (`work_buffers`). Returns (clock, the sensed n·f or None)."""
+    jacp, jacr, M, jdp, jdr = work
     site, n, dt = m.site("ft").id, ref.normal, scene.timestep
     mujoco.mj_forward(m, d)
     rot, tip = d.site_xmat[site].reshape(3, 3), d.site_xpos[site] + scene.tip_radius * n
@@ -31,10 +31,14 @@ def tick(m, d, scene, ref: ArmReference, clock, k, playback, y_start, sense, wor
             clock = controller.latch(np, playback, ref, clock, k * dt, tip, fs, dt)
     clock = controller.sense(np, playback, ref, clock, k, dt, -n @ (d.qpos[:NQ_OBJECT] - y_start))
     row = row_at(np, ref, clock, k * dt, dt, coast=playback == "touch")
+    coasting = playback == "touch" and bool(controller.coasting(np, ref, clock, k * dt, dt))
     mujoco.mj_jacSite(m, d, jacp, jacr, site)
+    mujoco.mj_jacDot(m, d, jdp, jdr, d.site_xpos[site], m.site_bodyid[site])
     mujoco.mj_fullM(m, d, M)
-    d.ctrl[:] = torque(np, row, tip, jacp[:, NQ_OBJECT:], jacr[:, NQ_OBJECT:], rot[:, 2], d.qpos[NQ_OBJECT:],
-                       d.qvel[NQ_OBJECT:], d.qfrc_bias[NQ_OBJECT:], M[NQ_OBJECT:, NQ_OBJECT:], clock.latched)
+    qd = d.qvel[NQ_OBJECT:]
+    tip_bias = np.concatenate([jdp[:, NQ_OBJECT:] @ qd, jdr[:, NQ_OBJECT:] @ qd])
+    d.ctrl[:] = torque(np, row, tip, jacp[:, NQ_OBJECT:], jacr[:, NQ_OBJECT:], tip_bias, rot[:, 2], d.qpos[NQ_OBJECT:],
+                       d.qvel[NQ_OBJECT:], d.qfrc_bias[NQ_OBJECT:], M[NQ_OBJECT:, NQ_OBJECT:], clock.latched, coasting)
     return clock, fs
 
 
@@ -45,8 +49,8 @@ def apply_friction(scene, d):
 
 
 def work_buffers(m):
-    """(jacp (3, nv), jacr (3, nv), M (nv, nv)): the buffers `tick` fills."""
-    return np.zeros((3, m.nv)), np.zeros((3, m.nv)), np.zeros((m.nv, m.nv))
+    """(jacp (3, nv), jacr (3, nv), M (nv, nv), their time derivatives J̇p, J̇r (3, nv)): the buffers `tick` fills."""
+    return np.zeros((3, m.nv)), np.zeros((3, m.nv)), np.zeros((m.nv, m.nv)), np.zeros((3, m.nv)), np.zeros((3, m.nv))
 
 
 def run_one(scene, ref: ArmReference, qpos0, qvel0, playback="time", record=None) -> Trace:

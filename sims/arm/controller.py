@@ -75,21 +75,27 @@ def arm_reference(scene, ref: controller.Reference, max_error=1e-3) -> ArmRefere
     return ArmReference(*ref, f32(q), f32(qd), f32(qdd))
 
 
-def row_at(xp, ref: ArmReference, clock, t, timestep, hold=CONTROL_PERIOD, coast=False) -> ArmReference:
+def row_at(xp, ref: ArmReference, clock, t, timestep, hold=None, coast=False) -> ArmReference:
     """sims.controller.row_at, the joint rows sampled and time-scaled alike (q̇ × s, q̈ × s²).
 
-    The planned force is the mean over the `hold` the torques are held for, so that a held tick
-    delivers the planned impulse (a plan ending with 16 N between ticks would otherwise push on for
-    up to a tick: 5 ms × 16 N sets a 20 kg object drifting back at 4 mm/s).
+    The planned force and the feed-forward accelerations are the means over the `hold` the torques
+    are held for (None: CONTROL_PERIOD), so that a held tick delivers the planned impulse and the
+    reference's change of velocity over the tick (q̈ = (q̇(t + hold) − q̇(t)) / hold, c̈ likewise): a plan ending
+    with 16 N between ticks would otherwise push on for up to a tick (5 ms × 16 N sets a 20 kg object
+    drifting back at 4 mm/s), and an acceleration ending within a tick would be held on to its end.
     """
+    hold = CONTROL_PERIOD if hold is None else hold
     row = controller.row_at(xp, ref, clock, t, timestep, coast=coast)
     at, s = controller.sampler(xp, clock, t, timestep, ref.fn.shape[0]), clock.rate
+    ahead = controller.sampler(xp, clock, t + hold, timestep, ref.fn.shape[0])
     sub = int(round(hold / timestep))
     fn = sum(controller.sampler(xp, clock, t + (i + 0.5) * timestep, timestep, ref.fn.shape[0])(ref.fn)
              for i in range(sub)) / sub
     if coast:
         fn = xp.where(controller.coasting(xp, ref, clock, t, timestep), 0.0, fn)
-    return row._replace(fn=fn * s**2, q=at(ref.q), qd=at(ref.qd) * s, qdd=at(ref.qdd) * s**2)
+    qdd = (ahead(ref.qd) - at(ref.qd)) * s / hold
+    cdd = (controller.row_at(xp, ref, clock, t + hold, timestep, coast=coast).cd - row.cd) / hold
+    return row._replace(cdd=cdd, fn=fn * s**2, q=at(ref.q), qd=at(ref.qd) * s, qdd=qdd * s)
 
 
 def task_rows(xp, jacp, jacr, normal):
@@ -108,8 +114,14 @@ def cartesian_force(xp, row, c, cd, latched):
     return across + n * (n @ (along - across))
 
 
-def torque(xp, row: ArmReference, c, jacp, jacr, z, q, qd, bias, mass_matrix, latched):
-    """Joint torques at one control tick. jacp, jacr: (3, 7) of the tip; z: the tool axis; bias: qfrc_bias (7,)."""
+def torque(xp, row: ArmReference, c, jacp, jacr, tip_bias, z, q, qd, bias, mass_matrix, latched, coasting=False):
+    """Joint torques (7,) at one control tick. jacp, jacr: (3, 7) of the tip; tip_bias: (6,) J̇ q̇ of the tip (linear,
+    angular: MuJoCo's mj_jacDot); z: the tool axis; bias: qfrc_bias (7,); mass_matrix: M (7, 7).
+
+    The feed-forward is M q̈_ref (the joint rows: IK of the reference's curve) or, while the "touch" playback
+    coasts (`coasting`: the Cartesian row goes on from the plan's contact row, its joint rows do not), the
+    coast's own acceleration through the operational-space inertia, Jᵀ Λ (ẍ_ref − J̇ q̇) with J the 5-row
+    task and Λ = (J M⁻¹ Jᵀ)⁻¹."""
     f = cartesian_force(xp, row, c, jacp @ qd, latched)
     n = row.normal
     omega = jacr @ qd
@@ -117,7 +129,10 @@ def torque(xp, row: ArmReference, c, jacp, jacr, z, q, qd, bias, mass_matrix, la
     J = task_rows(xp, jacp, jacr, n)
     null = xp.eye(q.shape[0]) - J.T @ xp.linalg.solve(J @ J.T + 1e-9 * xp.eye(5), J)
     posture = null @ (K_NULL * (row.q - q) + B_NULL * (row.qd - qd))
-    return jacp.T @ f + jacr.T @ moment + posture + bias + mass_matrix @ row.qdd
+    inertia = xp.linalg.inv(J @ xp.linalg.solve(mass_matrix, J.T))           # Λ (5, 5)
+    wanted = xp.concatenate([row.cdd - tip_bias[:3], -ik.perp(xp, n) @ tip_bias[3:]])   # ẍ_ref − J̇ q̇, the tool held
+    ff = xp.where(coasting, J.T @ (inertia @ wanted), mass_matrix @ row.qdd)
+    return jacp.T @ f + jacr.T @ moment + posture + bias + ff
 
 
 def sensed_force(xp, site_rot, force_sensor, accelerometer, normal):

@@ -15,7 +15,7 @@ import jax.numpy as jnp
 from sims import controller, engines, friction
 from sims.arm.controller import ArmReference, row_at, sensed_force, ticks, torque
 from sims.arm.lwr import NQ_OBJECT
-from sims.quiet_mjx import mjx
+from sims.quiet_mjx import jac_dot, mjx
 from sims.trace import Trace, f32, mjx_normal_force
 
 
@@ -35,9 +35,13 @@ def tick(mx, m, scene, playback, ref: ArmReference, d, clock, j, y_start, latch_
         clock = controller.latch(jnp, playback, ref, clock, k * dt, c, jnp.where(read, fs, 0.0), dt)
     clock = controller.sense(jnp, playback, ref, clock, k, dt, -n @ (d.qpos[:NQ_OBJECT] - y_start))
     row = row_at(jnp, ref, clock, k * dt, dt, coast=playback == "touch")
+    coasting = controller.coasting(jnp, ref, clock, k * dt, dt) if playback == "touch" else False
     jacp, jacr = mjx.jac(mx, d, d.site_xpos[site], body)
-    tau = torque(jnp, row, c, jacp[NQ_OBJECT:].T, jacr[NQ_OBJECT:].T, rot[:, 2], d.qpos[NQ_OBJECT:], d.qvel[NQ_OBJECT:],
-                 d.qfrc_bias[NQ_OBJECT:], mjx.full_m(mx, d)[NQ_OBJECT:, NQ_OBJECT:], clock.latched)
+    jdp, jdr = jac_dot(mx, d, d.site_xpos[site], body)
+    qd = d.qvel[NQ_OBJECT:]
+    tip_bias = jnp.concatenate([jdp[NQ_OBJECT:].T @ qd, jdr[NQ_OBJECT:].T @ qd])
+    tau = torque(jnp, row, c, jacp[NQ_OBJECT:].T, jacr[NQ_OBJECT:].T, tip_bias, rot[:, 2], d.qpos[NQ_OBJECT:], d.qvel[NQ_OBJECT:],
+                 d.qfrc_bias[NQ_OBJECT:], mjx.full_m(mx, d)[NQ_OBJECT:, NQ_OBJECT:], clock.latched, coasting)
     return d.replace(ctrl=tau.astype(jnp.float32)), f32(clock), fs, read
 
 
