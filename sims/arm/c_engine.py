@@ -30,7 +30,7 @@ def tick(m, d, scene, ref: ArmReference, clock, k, playback, y_start, sense, wor
         if latch_on_sensor:
             clock = controller.latch(np, playback, ref, clock, k * dt, tip, fs, dt)
     clock = controller.sense(np, playback, ref, clock, k, dt, -n @ (d.qpos[:NQ_OBJECT] - y_start))
-    row = row_at(np, ref, clock, k * dt, dt, coast=playback == "touch")
+    row = row_at(np, ref, clock, k * dt, dt, coast=playback == "touch", ahead=playback != "progress")
     coasting = playback == "touch" and bool(controller.coasting(np, ref, clock, k * dt, dt))
     mujoco.mj_jacSite(m, d, jacp, jacr, site)
     mujoco.mj_jacDot(m, d, jdp, jdr, d.site_xpos[site], m.site_bodyid[site])

@@ -75,7 +75,7 @@ def arm_reference(scene, ref: controller.Reference, max_error=1e-3) -> ArmRefere
     return ArmReference(*ref, f32(q), f32(qd), f32(qdd))
 
 
-def row_at(xp, ref: ArmReference, clock, t, timestep, hold=None, coast=False) -> ArmReference:
+def row_at(xp, ref: ArmReference, clock, t, timestep, hold=None, coast=False, ahead=True) -> ArmReference:
     """sims.controller.row_at, the joint rows sampled and time-scaled alike (q̇ × s, q̈ × s²).
 
     The planned force and the feed-forward accelerations are the means over the `hold` the torques
@@ -83,17 +83,21 @@ def row_at(xp, ref: ArmReference, clock, t, timestep, hold=None, coast=False) ->
     reference's change of velocity over the tick (q̈ = (q̇(t + hold) − q̇(t)) / hold, c̈ likewise): a plan ending
     with 16 N between ticks would otherwise push on for up to a tick (5 ms × 16 N sets a 20 kg object
     drifting back at 4 mm/s), and an acceleration ending within a tick would be held on to its end.
+    ahead=False (the "progress" playback, whose plan time over the coming tick follows the object's
+    progress, not yet measured): the accelerations of the row at t itself.
     """
     hold = CONTROL_PERIOD if hold is None else hold
     row = controller.row_at(xp, ref, clock, t, timestep, coast=coast)
     at, s = controller.sampler(xp, clock, t, timestep, ref.fn.shape[0]), clock.rate
-    ahead = controller.sampler(xp, clock, t + hold, timestep, ref.fn.shape[0])
+    later = controller.sampler(xp, clock, t + hold, timestep, ref.fn.shape[0])
     sub = int(round(hold / timestep))
     fn = sum(controller.sampler(xp, clock, t + (i + 0.5) * timestep, timestep, ref.fn.shape[0])(ref.fn)
              for i in range(sub)) / sub
     if coast:
         fn = xp.where(controller.coasting(xp, ref, clock, t, timestep), 0.0, fn)
-    qdd = (ahead(ref.qd) - at(ref.qd)) * s / hold
+    if not ahead:
+        return row._replace(fn=fn * s**2, q=at(ref.q), qd=at(ref.qd) * s, qdd=at(ref.qdd) * s**2)
+    qdd = (later(ref.qd) - at(ref.qd)) * s / hold
     cdd = (controller.row_at(xp, ref, clock, t + hold, timestep, coast=coast).cd - row.cd) / hold
     return row._replace(cdd=cdd, fn=fn * s**2, q=at(ref.q), qd=at(ref.qd) * s, qdd=qdd * s)
 

@@ -34,7 +34,7 @@ def tick(mx, m, scene, playback, ref: ArmReference, d, clock, j, y_start, latch_
     if latch_on_sensor:
         clock = controller.latch(jnp, playback, ref, clock, k * dt, c, jnp.where(read, fs, 0.0), dt)
     clock = controller.sense(jnp, playback, ref, clock, k, dt, -n @ (d.qpos[:NQ_OBJECT] - y_start))
-    row = row_at(jnp, ref, clock, k * dt, dt, coast=playback == "touch")
+    row = row_at(jnp, ref, clock, k * dt, dt, coast=playback == "touch", ahead=playback != "progress")
     coasting = controller.coasting(jnp, ref, clock, k * dt, dt) if playback == "touch" else False
     jacp, jacr = mjx.jac(mx, d, d.site_xpos[site], body)
     jdp, jdr = jac_dot(mx, d, d.site_xpos[site], body)
