@@ -9,21 +9,22 @@ the default first guess, and is scored on those statements:
 
 - frames (where the workspace limit w and the desired position y* are measured), in the canonical
   formulation: "far end" (the workspace reaches w back from its far end y = 1 m, y* from the
-  object's start: `halt_push_paper`'s frame), "box centre" (the box is 0.75 ± w/2 m) and "robot"
-  (y* measured back from y = 0.95 m, against the motion, the box [0.2, 0.2 + w] m);
+  object's start), "box centre" (the box is 0.75 ± w/2 m) and "robot" (y* measured back from
+  y = 0.95 m, against the motion, the box [0.2, 0.2 + w] m: `halt_push_paper`'s frame);
 - costs, in the far-end frame: a duration cost w_T (the paper: "minimize duration of motion") with
-  f_d = 20 N in both stages or a 6 N push (`halt_push_paper` is w_T = 1 with the 6 N push), the
+  f_d = 20 N in both stages or a 6 N push (the duration variant: w_T = 1 with the 6 N push), the
   window of w_T around it, and a force cost 100× the default;
-- transcriptions jaxto does not offer, in the CasADi peer (scripts/casadi_peer.py, IPOPT): the
-  desired force of each stage a decision variable within [1, 200] N at 0.03 per N (also with the
-  object starting at 0.2 m, so that it reaches the narrowest boxes in time), and the goal imposed
-  at the end of the halting stage; the peer also re-solves `halt_push_paper`;
-- in the peer, on `halt_push_paper`: f_d free at 0.1 per N with its duration cost (also with the
+- transcriptions in the CasADi peer (scripts/casadi_peer.py, IPOPT): the desired force of each
+  stage a decision variable within [1, 200] N at 0.03 per N (also with the object starting at
+  0.2 m, so that it reaches the narrowest boxes in time), and the goal imposed at the end of the
+  halting stage; the peer also re-solves the duration variant;
+- in the peer, on the duration variant: f_d free at 0.1 per N with its duration cost (also with the
   object starting at 0.3 m), the duration cost on the contact phases only, the contact fixed at
   2 s, the free phase's ΔT up to 0.5 s, a push whose f_d grows with its distance; in jaxto, the
   workspace 0.9 ± w m around the end-effector's start;
 - a limit on the whole motion's time (2.5 s, the "robot" frame, no duration cost, a 6 N push),
-  alone and with the halting stage's f_d (or both stages') free at 0.1 per N, in the peer.
+  alone and with the halting stage's f_d (or both stages') free at 0.1 per N, in the peer; the
+  latter in jaxto too (`halt_push_paper`: timing.horizon, force.desired_range, cost.desired).
 
     python scripts/paper_variants.py [--only NAME ...] [--json FILE]
 
@@ -120,15 +121,34 @@ def _as_is(raw):
     return None
 
 
+def base():
+    """The raw task the candidates start from: `halt_push_paper` without its time limit and free halting
+    force, with a duration cost w_T = 1 instead (the duration-cost candidates' formulation)."""
+    raw = scenario.read(paper_sweeps.SCENARIO)
+    for sect, key in paper_sweeps.PAPER_ONLY:
+        raw[sect].pop(key, None)
+    raw["cost"]["duration"] = 1.0
+    return raw
+
+
+def paper(raw):
+    """halt_push_paper's formulation in jaxto: the motion within 2.5 s, f_d,−1 in [1, 200] N at 0.1 per N,
+    a 6 N push, no duration cost."""
+    costs(push=6.0)(raw)
+    raw["force"]["desired_range"] = {"-1": [1.0, 200.0]}
+    raw["cost"]["desired"] = 0.1
+    raw["timing"]["horizon"] = 2.5
+
+
 # name → (what, frame, formulation, solver, peer options)
 CANDIDATES = {
     "far end": ("canonical formulation, workspace back from y = 1 m", far_end, canonical, "jaxto", {}),
     "box centre": ("canonical formulation, box 0.75 ± w/2 m", box_centre, canonical, "jaxto", {}),
     "robot": ("canonical formulation, y* back from y = 0.95 m", robot, canonical, "jaxto", {}),
     "duration": ("far end + w_T = 1", far_end, costs(duration=1.0), "jaxto", {}),
-    "duration, 6 N push": ("halt_push_paper: far end + w_T = 1, f_d,+1 = 6 N", far_end, _as_is, "jaxto", {}),
-    "w_T = 0.8": ("halt_push_paper with w_T = 0.8", far_end, costs(duration=0.8, push=6.0), "jaxto", {}),
-    "w_T = 1.25": ("halt_push_paper with w_T = 1.25", far_end, costs(duration=1.25, push=6.0), "jaxto", {}),
+    "duration, 6 N push": ("the duration variant: far end + w_T = 1, f_d,+1 = 6 N", far_end, _as_is, "jaxto", {}),
+    "w_T = 0.8": ("the duration variant with w_T = 0.8", far_end, costs(duration=0.8, push=6.0), "jaxto", {}),
+    "w_T = 1.25": ("the duration variant with w_T = 1.25", far_end, costs(duration=1.25, push=6.0), "jaxto", {}),
     "force cost": ("far end + w_f = 1e-2", far_end, costs(force=1e-2), "jaxto", {}),
     "free f_d": ("far end, f_d per stage in [1, 200] N at 0.03/N (peer)", far_end, canonical, "peer",
                  {"desired": (1.0, 200.0, 0.03)}),
@@ -136,25 +156,26 @@ CANDIDATES = {
                              {"desired": (1.0, 200.0, 0.03)}),
     "goal at halt": ("far end, y_N = y* at the end of the halting stage (peer)", far_end, canonical, "peer",
                      {"goal_stage": -1}),
-    "peer check": ("halt_push_paper in the peer", far_end, _as_is, "peer", {}),
-    "free f_d + w_T": ("halt_push_paper, f_d per stage in [1, 200] N at 0.1/N (peer)", far_end, _as_is, "peer",
+    "peer check": ("the duration variant in the peer", far_end, _as_is, "peer", {}),
+    "free f_d + w_T": ("the duration variant, f_d per stage in [1, 200] N at 0.1/N (peer)", far_end, _as_is, "peer",
                        {"desired": (1.0, 200.0, 0.1)}),
     "free f_d + w_T, from 0.3 m": ("the same, the object starting at y = 0.3 m (peer)", far_end_from(0.3), _as_is,
                                    "peer", {"desired": (1.0, 200.0, 0.1)}),
-    "contact priced": ("halt_push_paper, w_T on the contact phases only (peer)", far_end, _as_is, "peer",
+    "contact priced": ("the duration variant, w_T on the contact phases only (peer)", far_end, _as_is, "peer",
                        {"priced": "contact"}),
-    "contact 2 s": ("halt_push_paper, the contact fixed at 2 s (peer)", far_end, _as_is, "peer", {"contact_time": 2.0}),
-    "free ΔT to 0.5 s": ("halt_push_paper, the free phase's ΔT up to 0.5 s (peer)", far_end, _as_is, "peer",
+    "contact 2 s": ("the duration variant, the contact fixed at 2 s (peer)", far_end, _as_is, "peer", {"contact_time": 2.0}),
+    "free ΔT to 0.5 s": ("the duration variant, the free phase's ΔT up to 0.5 s (peer)", far_end, _as_is, "peer",
                          {"dt_free": (0.005, 0.5)}),
-    "push ∝ distance": ("halt_push_paper, f_d,+1 = 20 N/m × the push's distance (peer)", far_end, _as_is, "peer",
+    "push ∝ distance": ("the duration variant, f_d,+1 = 20 N/m × the push's distance (peer)", far_end, _as_is, "peer",
                         {"push_per_m": 20.0}),
-    "EE box": ("halt_push_paper, the workspace 0.9 ± w m around the end-effector's start", ee_box, _as_is, "jaxto", {}),
+    "EE box": ("the duration variant, the workspace 0.9 ± w m around the end-effector's start", ee_box, _as_is, "jaxto", {}),
     "horizon": ("y* back from 0.95 m, w_T = 0, 6 N push, the motion within 2.5 s (peer)", robot,
                 costs(push=6.0), "peer", {"horizon": (0.0, 2.5)}),
     "horizon + free halt f_d": ("the same, f_d,−1 in [1, 200] N at 0.1/N (peer)", robot, costs(push=6.0), "peer",
                                 {"horizon": (0.0, 2.5), "desired": (1.0, 200.0, 0.1), "free_stages": (-1,)}),
     "horizon + free f_d": ("the same, f_d of both stages free (peer)", robot, costs(push=6.0), "peer",
                            {"horizon": (0.0, 2.5), "desired": (1.0, 200.0, 0.1)}),
+    "halt_push_paper": ("horizon + free halt f_d in jaxto (the built-in scenario)", robot, paper, "jaxto", {}),
     "horizon 3 s + free halt f_d": ("horizon + free halt f_d within 3 s (peer)", robot, costs(push=6.0), "peer",
                                     {"horizon": (0.0, 3.0), "desired": (1.0, 200.0, 0.1), "free_stages": (-1,)}),
 }
@@ -183,12 +204,12 @@ class Solver:
 def measure(solver, name):
     """Both sweeps of one candidate: {"workspace": [point, ...], "desired_position": [...]}."""
     _, frame, formulation, engine, options = CANDIDATES[name]
-    base = scenario.read(paper_sweeps.SCENARIO)
+    start = base()
     out = {}
     for key, points in (("workspace", [(w, 0.8) for w in WORKSPACES]), ("desired_position", [(0.5, y) for y in POSITIONS])):
         rows = []
         for w, y in points:
-            raw = copy.deepcopy(base)
+            raw = copy.deepcopy(start)
             formulation(raw)
             frame(raw, w, y)
             rows.append(solver.jaxto(raw) if engine == "jaxto" else solver.peer(raw, options))

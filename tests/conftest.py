@@ -38,7 +38,7 @@ def agnostic_plan():
 
 @pytest.fixture(scope="session")
 def paper_sweeps_ci():
-    """`paper_sweeps.sweeps` at CI size: workspaces 0.5, 0.3, 0.2 m (y* = 0.8 m), desired positions
+    """`paper_sweeps.sweeps` at CI size: workspaces 0.5, 0.2, 0.1 m (y* = 0.8 m), desired positions
     0.8, 0.6, 0.4 m (w = 0.5 m), both variants: (summary, curves)."""
     from jaxto.studies import paper_sweeps
-    return paper_sweeps.sweeps(workspaces=(0.5, 0.3, 0.2), positions=(0.8, 0.6, 0.4))
+    return paper_sweeps.sweeps(workspaces=(0.5, 0.2, 0.1), positions=(0.8, 0.6, 0.4))

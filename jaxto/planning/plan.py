@@ -32,6 +32,7 @@ class Plan:
     x: np.ndarray | None = None   # the decision vector, to warm-start a neighbouring task
     info: dict = dataclasses.field(default_factory=dict)   # the solver's (e.g. "blocking" when not converged)
     normals: np.ndarray | None = None   # (N+1, ν) push direction per knot (a rigid body's rotates); None: n
+    desired: dict = dataclasses.field(default_factory=dict)  # stage → f_d [N]: the task's, or the chosen where free
 
     # --- derived quantities ---------------------------------------------------------------
     @property
@@ -82,14 +83,15 @@ class Plan:
 
     def summary(self) -> dict:
         """The JSON object of `jaxto plan --json` (less "file"): status, objective, α, K [N/m] per stage,
-        contact start and duration [s], peak force [N], impulse [N s], iterations and residuals."""
+        contact start and duration [s], peak force [N], impulse [N s], iterations and residuals, and f_d [N]
+        per stage (desired_force: the task's, or the plan's choice where force.desired_range frees it)."""
         return {"status": self.status, "objective": self.objective,
                 "alpha": {str(k): v for k, v in self.alpha.items()},
                 "stiffness": {str(k): self.mass * v**2 for k, v in self.alpha.items()},
                 "contact_start": self.contact_start, "contact_duration": self.contact_duration,
                 "peak_force": self.peak_force, "impulse": self.impulse, "iterations": self.iterations,
                 "constraint_violation": self.constraint_violation, "kkt_residual": self.kkt_residual,
-                "solve_seconds": self.solve_seconds}
+                "solve_seconds": self.solve_seconds, "desired_force": {str(k): v for k, v in self.desired.items()}}
 
     # --- export ---------------------------------------------------------------------------
     def columns(self) -> dict:
@@ -146,12 +148,20 @@ def to_plan(structure: Structure, tr, res, params) -> Plan:
     s = structure
     t = np.concatenate([[0.0], np.cumsum(z["dt"][s.segment_phase])])
     return Plan(structure=s, status=res.status, objective=res.objective, iterations=res.iterations,
-                time=t, traj={k: v for k, v in z.items() if k not in ("dt", "alpha", "beta", "s")}, dt=z["dt"],
+                time=t, dt=z["dt"],
+                traj={k: v for k, v in z.items() if k not in ("dt", "alpha", "beta", "s", "desired")},
                 alpha={st: float(a) for st, a in zip(s.stages, z["alpha"])},
                 normal=physics.direction_against(np.asarray(params["initial"]["velocity"], float)),
                 normals=_normals(tr, res, params), mass=float(np.asarray(params["object"]["mass"])),
                 constraint_violation=res.constraint_violation, kkt_residual=res.kkt_residual,
-                x=np.asarray(res.x), info=dict(res.info))
+                x=np.asarray(res.x), info=dict(res.info), desired=_desired(s, z, params))
+
+
+def _desired(s, z, params):
+    """stage → f_d [N]: the task's, replaced by the decision variables of the stages the structure frees."""
+    f = dict(zip(s.force_stages, np.asarray(params["force"]["desired"], float).reshape(-1).tolist()))
+    f.update(zip(s.free_desired, np.asarray(z.get("desired", ()), float).tolist()))
+    return f
 
 
 def _normals(tr, res, params):

@@ -294,3 +294,21 @@ def guess(tr, params):
         c, cd, cdd = c.at[after].set(last), cd.at[after].set(0.0), cdd.at[after].set(0.0)
     return {"y": y, "yd": yd, "c": c, "cd": cd, "cdd": cdd, "f": f, "fd": fd, "dt": dt,
             "alpha": jnp.stack([alphas[st] for st in s.stages]) if s.stages else jnp.zeros(0)}
+
+
+def desired_start(s, params):
+    """f_d [N] per force stage (s.force_stages) that the guess of a free desired force (force.desired_range)
+    starts from: the task's, but a free halting stage's 3× the constant force that stops the object
+    within 75 % of the workspace's extent along the motion (a cd-DS rising from zero towards it then
+    halts there at a moderate α); each within its stage's range."""
+    f = params["force"]["desired"]
+    rng = params["force"]["desired_range"]                       # (len(s.free_desired), 2)
+    v0, rob = params["initial"]["velocity"], params["robot"]
+    speed = jnp.linalg.norm(v0)
+    extent = jnp.sum(jnp.abs(rob["workspace_hi"] - rob["workspace_lo"]) * jnp.abs(v0 / speed))
+    need = params["object"]["mass"] * speed**2 / (2 * 0.75 * extent)
+    for k, st in enumerate(s.free_desired):
+        i = s.force_stages.index(st)
+        start = 3 * need if st == -1 else f[i]
+        f = f.at[i].set(jnp.clip(start, rng[k, 0], rng[k, 1]))
+    return f

@@ -47,6 +47,8 @@ class Structure:
     friction: bool = True         # derivative patterns with rolling friction (μ_r > 0 allowed); False:
                                   # μ_r = 0 only, a narrower problem (20-35 % faster solves)
     stiffness_limit: bool = False  # robot.max_stiffness given: α_l ≤ √(K_max / M) (physics.alpha_range)
+    free_desired: tuple[int, ...] = ()  # the stages of force.desired_range: their f_d a decision variable
+    horizon: bool = False          # timing.horizon given: Σ n_p ΔT_p ≤ the horizon
 
     def __post_init__(self):
         if self.dim not in (1, 2, 3):

@@ -100,7 +100,13 @@ def parse(raw: dict):
     structure = Structure(phases=phases, dim=dim, method=d["method"], goal_velocity="velocity" in goal,
                           goal_position="position" in goal, body=rigid, robust=robust_static,
                           friction=float(d["object"]["rolling_friction"]) > 0,
-                          stiffness_limit="max_stiffness" in d["robot"])
+                          stiffness_limit="max_stiffness" in d["robot"],
+                          free_desired=tuple(s for s in checked["stages"] if s in checked["desired_range"]),
+                          horizon="horizon" in d["timing"])
+    if structure.free_desired:
+        params["force"]["desired_range"] = [[float(a) for a in entries(checked["desired_range"][s])]
+                                            for s in structure.free_desired]
+        params["cost"].setdefault("desired", 0.0)
     table = checked["desired"]
     params["force"]["desired"] = [float(table[s] if table else d["force"]["desired"]) for s in checked["stages"]]
     check_params(params, structure)

@@ -1,7 +1,8 @@
 """Direct transcription of the multi-mode problem (docs/formulation.md).
 
-Decision vector x = [knots (N+1, 7, ν) flattened, ΔT per phase, α per contact stage].  The
-seven knot quantities are y, ẏ, c, ċ, c̈, f, ḟ.  Every function here is pure JAX of
+Decision vector x = [knots (N+1, 7, ν) flattened, ΔT per phase, α per contact stage, and f_d per
+contact stage the structure frees (force.desired_range)].  The seven knot quantities are
+y, ẏ, c, ċ, c̈, f, ḟ.  Every function here is pure JAX of
 (x, params) and vectorised over knots; the knot tables come from the static Structure.
 """
 from __future__ import annotations
@@ -25,7 +26,10 @@ class Transcription:
         s = structure
         self.nu = s.dim
         self.n_knot_vars = s.n_knots * len(FIELDS) * s.dim
-        self.n = self.n_knot_vars + s.n_phases + len(s.stages)
+        self.free_stages = s.free_desired
+        self.n_desired = len(self.free_stages)
+        self._free_index = np.array([s.force_stages.index(st) for st in self.free_stages], dtype=int)
+        self.n = self.n_knot_vars + s.n_phases + len(s.stages) + self.n_desired
         self._free_seg = s.segments("free")
         self._trans_seg = s.segments("transition")
         self._contact_seg = s.segments("contact")
@@ -43,12 +47,20 @@ class Transcription:
         k = x[: self.n_knot_vars].reshape(s.n_knots, len(FIELDS), self.nu)
         out = {name: k[:, i] for i, name in enumerate(FIELDS)}
         out["dt"] = x[self.n_knot_vars: self.n_knot_vars + s.n_phases]
-        out["alpha"] = x[self.n_knot_vars + s.n_phases:]
+        out["alpha"] = x[self.n_knot_vars + s.n_phases: self.n - self.n_desired]
+        if self.n_desired:
+            out["desired"] = x[self.n - self.n_desired:]
         return out
 
     def pack(self, z):
         knots = jnp.stack([z[name] for name in FIELDS], axis=1).ravel()
-        return jnp.concatenate([knots, z["dt"], z["alpha"]])
+        return jnp.concatenate([knots, z["dt"], z["alpha"], *([z["desired"]] if self.n_desired else [])])
+
+    def desired(self, z, params):
+        """f_d [N] per force stage (structure.force_stages): the decision variables where freed, else the task's."""
+        if not self.n_desired:
+            return params["force"]["desired"]
+        return params["force"]["desired"].at[self._free_index].set(z["desired"])
 
     def step_lengths(self, z):
         """h_i of every segment."""
@@ -69,7 +81,8 @@ class Transcription:
         return (w["alpha"] * jnp.sum(stage_sign * z["alpha"])
                 + w["acceleration"] * trap(z["cdd"])
                 + w["force"] * trap(z["f"])
-                + w["duration"] * jnp.sum(n_p * z["dt"]))
+                + w["duration"] * jnp.sum(n_p * z["dt"])
+                + (w["desired"] * jnp.sum(z["desired"]) if self.n_desired else 0.0))
 
     # --- equalities -----------------------------------------------------------------------
     def eq(self, x, params):
@@ -87,8 +100,8 @@ class Transcription:
             ("object dynamics", y[1:] - y[:-1] - h / 2 * (yd[:-1] + yd[1:])),
             ("object dynamics", yd[1:] - yd[:-1] - h / 2 * (a[:-1] + a[1:])),
         ]
-        rows += self._motion_and_force_rows(z, h, lambda i, j: (
-            params["force"]["desired"][self.s.segment_force_index[i]][:, None] * nrm))
+        f_d = self.desired(z, params)
+        rows += self._motion_and_force_rows(z, h, lambda i, j: f_d[self.s.segment_force_index[i]][:, None] * nrm)
         j = self._contact_knot
         rows += [("contact kinematics", c[j] - physics.contact_point(y[j], params)),
                  ("contact kinematics", cd[j] - yd[j]), ("contact kinematics", cdd[j] - a[j])]
@@ -150,6 +163,9 @@ class Transcription:
         j = self._contact_knot
         fn = f[j] @ nrm
         rows += [("pushing force", -fn), ("max force", fn - rob["max_force"] * robust_approach.limit_scale(self.s, params))]
+        if self.s.horizon:
+            n_p = jnp.asarray([p.knots for p in self.s.phases], dtype=float)
+            rows += [("horizon", jnp.sum(n_p * z["dt"])[None] - params["timing"]["horizon"])]
         t = physics.tangents(nrm)
         if t.shape[0]:
             ft = f[j] @ t.T                                          # (k, ν-1)
@@ -170,7 +186,8 @@ class Transcription:
         knot = np.full((s.n_knots, len(FIELDS), nu), None, dtype=object)
         knot[:, FIELDS.index("c")], knot[:, FIELDS.index("cdd")] = "workspace", "acceleration limit"
         bounds = np.concatenate([knot.ravel(), np.full(s.n_phases, "step length", dtype=object),
-                                 np.full(len(s.stages), "stiffness α", dtype=object)])
+                                 np.full(len(s.stages), "stiffness α", dtype=object),
+                                 np.full(self.n_desired, "desired force", dtype=object)])
         return {"eq": names(self._eq_rows), "ineq": names(self._ineq_rows), "bounds": bounds}
 
     # --- bounds and first guess -----------------------------------------------------------
@@ -185,13 +202,18 @@ class Transcription:
         hi = hi.at[:, ci].set(rob["workspace_hi"]).at[:, ai].set(amax)
         t, fa = params["timing"]["dt"], physics.alpha_range(s, params)
         na = len(s.stages)
-        lower = jnp.concatenate([lo.ravel(), jnp.full(s.n_phases, t[0]), jnp.full(na, fa[0])])
-        upper = jnp.concatenate([hi.ravel(), jnp.full(s.n_phases, t[1]), jnp.full(na, fa[1])])
+        fr = params["force"]["desired_range"] if self.n_desired else jnp.zeros((0, 2))   # (free stages, 2)
+        lower = jnp.concatenate([lo.ravel(), jnp.full(s.n_phases, t[0]), jnp.full(na, fa[0]), fr[:, 0]])
+        upper = jnp.concatenate([hi.ravel(), jnp.full(s.n_phases, t[1]), jnp.full(na, fa[1]), fr[:, 1]])
         return lower, upper
 
     def initial_guess(self, params):
         """The default first guess: contact timed so that halting fits the workspace (jaxto.problem.guess)."""
-        return self.pack(guess.guess(self, params))
+        if not self.n_desired:
+            return self.pack(guess.guess(self, params))
+        f_d = guess.desired_start(self.s, params)
+        start = {**params, "force": {**params["force"], "desired": f_d}}
+        return self.pack({**guess.guess(self, start), "desired": f_d[self._free_index]})
 
     def coasting_guess(self, params):
         """The object coasting at ẏ_0, the end-effector resting at c_0, ΔT = 0.05 s, α = 5."""
@@ -202,7 +224,7 @@ class Transcription:
         zeros = jnp.zeros((s.n_knots, self.nu))
         z = {"y": ini["position"] + t * ini["velocity"], "yd": zeros + ini["velocity"],
              "c": zeros + ini["ee_position"], "cd": zeros, "cdd": zeros, "f": zeros, "fd": zeros,
-             "dt": dt0, "alpha": jnp.full(len(s.stages), 5.0)}
+             "dt": dt0, "alpha": jnp.full(len(s.stages), 5.0), "desired": params["force"]["desired"][self._free_index]}
         return self.pack(z)
 
     def pattern_params(self, params):
@@ -221,4 +243,5 @@ class Transcription:
         amax = params["robot"]["max_acceleration"]
         per = jnp.stack([1.0, v0, 1.0, v0, amax, fmag, 10.0 * fmag])
         knots = jnp.broadcast_to(per[None, :, None], (s.n_knots, len(FIELDS), nu)).ravel()
-        return jnp.concatenate([knots, jnp.full(s.n_phases, 0.05), jnp.full(len(s.stages), 5.0)])
+        return jnp.concatenate([knots, jnp.full(s.n_phases, 0.05), jnp.full(len(s.stages), 5.0),
+                                jnp.full(self.n_desired, fmag)])

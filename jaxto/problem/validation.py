@@ -32,7 +32,8 @@ MAX_KNOTS = 1000          # per phase: beyond this a typo, not a task
 
 # section -> key -> (shape, rule); shape "scalar" | "vector" (length = dimension) |
 # "interval" ([low, high]) | "desired" (a number, or a table by contact stage) |
-# "optional" (a number in the parameters only where the scenario gives it)
+# "optional" (a number in the parameters only where the scenario gives it) | "stage intervals" (a
+# table by contact stage of [low, high], in the parameters one row per stage given, only where given)
 SCHEMA = {
     "object": {"mass": ("scalar", "positive"), "half_size": ("scalar", "positive"),
                "rolling_friction": ("scalar", "nonneg")},
@@ -43,9 +44,12 @@ SCHEMA = {
               "max_acceleration": ("scalar", "positive"), "max_force": ("scalar", "positive"),
               "velocity_jump": ("scalar", "nonneg"),
               "max_stiffness": ("optional", "positive")},    # N/m; absent: no limit (Structure.stiffness_limit)
-    "force": {"desired": ("desired", "positive"), "alpha": ("interval", "positive")},
-    "timing": {"dt": ("interval", "positive")},
-    "cost": {k: ("scalar", "nonneg") for k in ("alpha", "acceleration", "force", "duration")},
+    "force": {"desired": ("desired", "positive"), "alpha": ("interval", "positive"),
+              "desired_range": ("stage intervals", "positive")},  # N; its stages' f_d decision variables in it
+    "timing": {"dt": ("interval", "positive"),
+               "horizon": ("optional", "positive")},                # s; given: the motion's total time at most this
+    "cost": {**{k: ("scalar", "nonneg") for k in ("alpha", "acceleration", "force", "duration")},
+             "desired": ("optional", "nonneg")},                    # per N of f_d; only with force.desired_range
 }
 TOP = ("method", "dimension", *SCHEMA, "phase", "robust")
 PHASE_KEYS = ("mode", "stage", "knots")
@@ -60,6 +64,11 @@ def _typed(key, v, shape, dim):
         for s, x in v.items():
             if real(x) is None:
                 fail(f"{key}.{key_name(s)}", "expected a finite number", x)
+    elif shape == "stage intervals":
+        if not isinstance(v, dict) or not v:
+            fail(key, 'expected a table by contact stage of [low, high], e.g. { "-1" = [1.0, 200.0] }', v)
+        for s, x in v.items():
+            _typed(f"{key}.{key_name(s)}", x, "interval", dim)
     else:
         n = dim if shape == "vector" else 2
         items = entries(v)
@@ -108,8 +117,8 @@ def _phases(raw):
     return tuple(stages)
 
 
-def _stage_keys(v, stages):
-    """The by-stage table of force.desired keyed by int stage; its keys must be the phases' stages."""
+def _stage_keys(v, stages, key="force.desired", every=True):
+    """The by-stage table `key` keyed by int stage; its keys must be the phases' stages (every one if `every`)."""
     table = {}
     for k in v:
         try:
@@ -117,11 +126,11 @@ def _stage_keys(v, stages):
         except ValueError:
             s = None
         if s not in stages:
-            fail(f"force.desired.{key_name(k)}", f"no contact phase has this stage (stages: {list(stages)})")
+            fail(f"{key}.{key_name(k)}", f"no contact phase has this stage (stages: {list(stages)})")
         table[s] = v[k]
-    for s in stages:
+    for s in stages if every else ():
         if s not in table:
-            fail("force.desired", f"no value for stage {s}", v)
+            fail(key, f"no value for stage {s}", v)
     return table
 
 
@@ -153,8 +162,9 @@ def check_raw(raw) -> dict:
     body_validation.check_raw(raw, dim)
     stages = _phases(raw.get("phase", NOTHING))
     robust_approach.check_raw(raw)
-    desired = raw.get("force", {}).get("desired")
-    return {"stages": stages, "desired": _stage_keys(desired, stages) if isinstance(desired, dict) else None}
+    desired, ranges = raw.get("force", {}).get("desired"), raw.get("force", {}).get("desired_range", {})
+    return {"stages": stages, "desired": _stage_keys(desired, stages) if isinstance(desired, dict) else None,
+            "desired_range": _stage_keys(ranges, stages, "force.desired_range", every=False)}
 
 
 def _leaf(params, key):
@@ -178,10 +188,13 @@ def check_params(params, structure) -> None:
     for sect, keys in SCHEMA.items():
         for k, (shape, rule) in keys.items():
             key = f"{sect}.{k}"
-            if shape == "optional" and k not in params.get(sect, {}):
+            if shape in ("optional", "stage intervals") and k not in params.get(sect, {}):
                 continue
             x = v[key] = _leaf(params, key)
-            want = {"scalar": (), "optional": (), "vector": (dim,), "interval": (2,), "desired": (len(stages),)}[shape]
+            if shape == "stage intervals" and not getattr(structure, "free_desired", ()):
+                continue                                          # named by _free_desired
+            want = {"scalar": (), "optional": (), "vector": (dim,), "interval": (2,), "desired": (len(stages),),
+                    "stage intervals": (len(getattr(structure, "free_desired", ())), 2)}[shape]
             if x.shape != want:
                 fail(key, f"expected shape {want}", x.shape)
             flat = x.reshape(-1)
@@ -198,10 +211,14 @@ def check_params(params, structure) -> None:
                     fail(at, "must not be negative", float(a))
             if shape == "interval" and not flat[0] <= flat[1]:
                 fail(key, "expected [low, high] with low <= high", flat.tolist())
+            for s, (lo, hi) in zip(structure.free_desired, x) if shape == "stage intervals" else ():
+                if not lo <= hi:
+                    fail(f"{key}.{s}", "expected [low, high] with low <= high", [float(lo), float(hi)])
     if not getattr(structure, "friction", True) and v["object.rolling_friction"] > 0:
         fail("object.rolling_friction", "this planner was built for frictionless tasks (the scenario's "
              "μ_r = 0); build it from scenario.with_friction(structure)", float(v["object.rolling_friction"]))
     _stiffness_limit(v, structure)
+    _free_desired(v, structure)
     if not np.any(v["initial.velocity"] != 0):
         fail("initial.velocity", "must be non-zero (it defines the contact normal)", v["initial.velocity"].tolist())
     lo, hi, c0 = v["robot.workspace_lo"], v["robot.workspace_hi"], v["initial.ee_position"]
@@ -225,3 +242,30 @@ def _stiffness_limit(v, structure):
     if given and not planned:
         fail("robot.max_stiffness", "this planner was built without a stiffness limit; build it from "
              "scenario.with_stiffness_limit(structure, params, K)", float(v["robot.max_stiffness"]))
+
+
+def _free_desired(v, structure):
+    """force.desired_range, cost.desired and timing.horizon are in the parameters exactly where the structure
+    plans with them; a free f_d needs the aware cd-DS of a translating object, and its stage's range holds
+    the task's f_d (where the solve starts); the horizon leaves room for every phase's shortest ΔT."""
+    free = getattr(structure, "free_desired", ())
+    for key, planned, built in (("force.desired_range", bool(free), "a free desired force"),
+                                ("cost.desired", bool(free), "a free desired force"),
+                                ("timing.horizon", getattr(structure, "horizon", False), "a horizon")):
+        if planned and key not in v:
+            fail(key, f"missing from the parameters: this planner was built with {built}")
+        if key in v and not planned:
+            fail(key, "given to a planner built without it (cost.desired needs force.desired_range); build the "
+                 "planner from a scenario that has it", v[key].tolist())
+    if free and (structure.method == "agnostic" or getattr(structure, "body", None) is not None):
+        fail("force.desired_range", "a free desired force needs the impact-aware cd-DS of a translating "
+             'object (method = "aware", no object.model)')
+    for s, (lo, hi) in zip(free, v.get("force.desired_range", ())):
+        f = v["force.desired"][structure.force_stages.index(s)]
+        if not lo <= f <= hi:
+            fail(f"force.desired (stage {s})", f"must lie in force.desired_range.{s} = [{lo:g}, {hi:g}]", float(f))
+    if "timing.horizon" in v:
+        shortest = sum(p.knots for p in structure.phases) * v["timing.dt"][0]
+        if not v["timing.horizon"] >= shortest:
+            fail("timing.horizon", f"shorter than every phase at its shortest ΔT (Σ knots × timing.dt.0 = "
+                 f"{shortest:g} s)", float(v["timing.horizon"]))
