@@ -56,7 +56,8 @@ def figure(out, summary, curves):
 
 def table(summary) -> str:
     """The Markdown table of both sweeps: per point the paper's α_−1 and, per variant, α_−1, α_+1, the
-    planned peak force and the contact duration ("infeasible" etc. where a solve did not converge)."""
+    planned peak force and the contact duration ("infeasible" etc. where a solve did not converge; "not
+    planned" where the canonical sweep lacks the variant's point)."""
     head = ("| sweep | the paper α−1 | canonical α−1 / α+1 | canonical peak, contact | "
             "variant α−1 / α+1 | variant peak, contact |\n|---|---|---|---|---|---|\n")
     lines = []
@@ -66,10 +67,13 @@ def table(summary) -> str:
             pub = p["published_alpha_deformation"][i]
             cells = [label.format(v), "—" if pub is None else f"{pub:.2f}"]
             for t in (c, p):
-                if t["status"][i] != "converged":
-                    cells += [t["status"][i], "—"]
+                j = t[key].index(v) if v in t[key] else None
+                if j is None:
+                    cells += ["not planned", "—"]
+                elif t["status"][j] != "converged":
+                    cells += [t["status"][j], "—"]
                 else:
-                    cells += [f"{t['alpha_deformation'][i]:.2f} / {t['alpha_restitution'][i]:.1f}",
-                              f"{t['peak_force'][i]:.1f} N, {t['contact_duration'][i]:.2f} s"]
+                    cells += [f"{t['alpha_deformation'][j]:.2f} / {t['alpha_restitution'][j]:.1f}",
+                              f"{t['peak_force'][j]:.1f} N, {t['contact_duration'][j]:.2f} s"]
             lines.append("| " + " | ".join(cells) + " |")
     return head + "\n".join(lines) + "\n"
