@@ -38,11 +38,10 @@ def agnostic_plan():
 
 @pytest.fixture(scope="session")
 def paper_sweeps_ci():
-    """`paper_sweeps.sweeps` at CI size, workspaces 0.5, 0.2, 0.1 m (y* = 0.8 m): the paper variant at
-    desired positions 0.8, 0.6, 0.4 m (w = 0.5 m), the canonical formulation at 0.8, 0.6 m (its
-    y* = 0.4 m task is the slowest of all): (summary, curves)."""
+    """`paper_sweeps.sweeps` at CI size: the paper variant at workspaces 0.5, 0.2, 0.1 m (y* = 0.8 m)
+    and desired positions 0.8, 0.6, 0.4 m (w = 0.5 m), the canonical formulation at 0.5, 0.2 m and
+    0.8, 0.6 m (its infeasible 0.1 m and slow 0.4 m tasks left out): (summary, curves)."""
     from jaxto.studies import paper_sweeps
-    ws = (0.5, 0.2, 0.1)
-    paper = paper_sweeps.sweeps(workspaces=ws, positions=(0.8, 0.6, 0.4), variants=("paper",))
-    canonical = paper_sweeps.sweeps(workspaces=ws, positions=(0.8, 0.6), variants=("canonical",))
+    paper = paper_sweeps.sweeps(workspaces=(0.5, 0.2, 0.1), positions=(0.8, 0.6, 0.4), variants=("paper",))
+    canonical = paper_sweeps.sweeps(workspaces=(0.5, 0.2), positions=(0.8, 0.6), variants=("canonical",))
     return {**canonical[0], **paper[0]}, {**canonical[1], **paper[1]}

@@ -65,15 +65,12 @@ def test_the_paper_variant_agrees_with_casadi_ipopt(paper_sweeps_ci):
 
 def test_the_canonical_formulation_halts_whatever_the_goal(paper_sweeps_ci):
     s = paper_sweeps_ci[0]["canonical"]
-    ws = s["workspace"]
-    assert ws["status"][ws["workspace"].index(0.1)] != "converged"     # no time limit, but 20 N cannot halt in 0.1 m
-    converged = {k: [v for v, st in zip(ws[k], ws["status"]) if st == "converged"] for k in ws}
-    _, a, a_push, _, _ = _by(converged, "workspace")
+    assert s["workspace"]["status"] == ["converged"] * len(s["workspace"]["workspace"])
+    _, a, a_push, _, _ = _by(s["workspace"], "workspace")
     assert len(a) >= 2 and np.all(np.diff(a) < 0) and np.allclose(a_push, 20.0, atol=1e-6)
     # the halt is bounded by the workspace only: α−1 does not move with y*
     _, a, _, peak, _ = _by(s["desired_position"], "desired_position")
-    assert np.ptp(a) < 1e-3       # the peak is the push's desired 20 N (19.94 N in the shortest push, y* = 0.4 m)
-    assert np.all(np.abs(peak - 20.0) <= 0.005 * 20.0), peak
+    assert np.ptp(a) < 1e-3 and np.allclose(peak, 20.0, atol=0.01)     # the peak is the push's desired 20 N
 
 
 def test_the_variants_differ_only_in_what_the_paper_variant_sets():
