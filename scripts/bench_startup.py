@@ -72,7 +72,7 @@ def timed(owner, name, label):
         finally:
             inner[label] += time.perf_counter() - t
     setattr(owner, name, g)
-timed(nlp.Kernels, "_detect", "build: patterns (dense derivatives)")
+timed(nlp.Kernels, "_detect", "build: patterns (read off the jaxpr)")
 timed(store, "compile_whole", "build: compiling the kernels and start")
 timed(store, "load", "build: store read and checksums")
 timed(store, "executable", "build: store executables loaded")
