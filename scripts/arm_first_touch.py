@@ -40,21 +40,6 @@ MODES = {"sigma0_open_loop": (0.0, 0.0), "sigma0_replan": (0.0, 20.0),
 PERIODS = (0.005, 0.001, 0.0005)
 
 
-def _masses(sc, c, n):
-    """(apparent mass along n, the same without the joints' armature) [kg] of the arm at the IK of c."""
-    m = engines.model(sc)
-    d = mujoco.MjData(m)
-    d.qpos[lwr.NQ_OBJECT:] = sc.joints_at(c, n)
-    mujoco.mj_forward(m, d)
-    jac, full = np.zeros((3, m.nv)), np.zeros((m.nv, m.nv))
-    mujoco.mj_jacSite(m, d, jac, None, m.site("ft").id)
-    mujoco.mj_fullM(m, d, full)
-    arm = slice(lwr.NQ_OBJECT, None)
-    u, M = jac[:, arm].T @ n, full[arm, arm]
-    links = M - np.diag(m.dof_armature[arm])
-    return float(1 / (u @ np.linalg.solve(M, u))), float(1 / (u @ np.linalg.solve(links, u)))
-
-
 def _ik_error(sc, ref):
     """Largest |FK(q) − c| [m] and |J(q) q̇ − ċ| [m/s] of the joint rows against the Cartesian rows."""
     n = np.asarray(ref.normal, np.float64)
@@ -115,7 +100,8 @@ def measure(robot, speed):
         if touch is not None:
             k = int(round(touch["time"] / dt))
             c = np.asarray(out.trace.c[0, k], np.float64)
-            m, links = _masses(sc, c, n) if robot == "arm" else (sc.ee_mass, sc.ee_mass)
+            m, links = ((sc.apparent_mass(c, n), sc.apparent_mass(c, n, armature=False)) if robot == "arm"
+                        else (sc.ee_mass, sc.ee_mass))
             mu = m * sc.object_mass / (m + sc.object_mass)
             v = touch["closing_speed"]
             row.update({"apparent_mass": m, "apparent_mass_without_armature": links, "reduced_mass": mu,

@@ -23,10 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 from jax.extend import core as jcore
 
-
-class Unsupported(Exception):
-    """The jaxpr holds what the propagation has no rule for (named in the message)."""
-
+from solvers.jaxpr_numpy import Unsupported, evaluate, move
 
 CONST, PARAM, VAR = 0, 1, 2          # what a value depends on: nothing, args only, z
 
@@ -38,15 +35,9 @@ PIECEWISE_LINEAR = {"add", "sub", "neg", "add_any", "copy", "copy_p", "max", "mi
 NONLINEAR = {"sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh", "exp",
              "exp2", "log", "log1p", "expm1", "sqrt", "rsqrt", "cbrt", "logistic", "erf", "erfc", "erf_inv", "lgamma",
              "digamma", "square", "pow", "atan2"}
-REDUCTIONS = {"reduce_sum", "reduce_max", "reduce_min", "reduce_and", "reduce_or"}
 CALLS = {"jit": "jaxpr", "pjit": "jaxpr", "closed_call": "call_jaxpr", "core_call": "call_jaxpr",
          "remat": "jaxpr", "checkpoint": "jaxpr", "custom_jvp_call": "call_jaxpr", "custom_vjp_call": "call_jaxpr",
          "custom_vjp_call_jaxpr": "fun_jaxpr"}
-NUMPY = {"add": np.add, "sub": np.subtract, "mul": np.multiply, "neg": np.negative, "lt": np.less, "le": np.less_equal,
-         "gt": np.greater, "ge": np.greater_equal, "eq": np.equal, "ne": np.not_equal, "max": np.maximum,
-         "min": np.minimum, "and": np.logical_and, "or": np.logical_or, "not": np.logical_not, "abs": np.abs}
-
-
 class Dep(NamedTuple):
     """One value: its dependencies on z, g (shape + (n,), bool; None: none), its kind (CONST, PARAM, VAR),
     unless it depends on z a memoised thunk of its value, and its shape; zero (shape, bool; None: none): the
@@ -140,7 +131,7 @@ class _Tracer:
         shapes = [tuple(v.aval.shape) for v in eqn.outvars]
         kind = max((d.kind for d in ins), default=CONST)
         if kind < VAR:                     # no z inside: a value (a thunk), no dependencies
-            thunk = _memo(lambda: _evaluate(eqn, [d.value() for d in ins]))
+            thunk = _memo(lambda: evaluate(eqn, [d.value() for d in ins]))
             return [Dep(None, kind, (lambda j=j: thunk()[j]), s) for j, s in enumerate(shapes)]
         if name in CALLS:
             sub = prm[CALLS[name]]
@@ -235,8 +226,8 @@ class _Tracer:
             index_operands = ins[1:] if name in ("gather", "dynamic_slice") else ins[2:]
             if any(d.kind != CONST for d in index_operands):
                 raise Unsupported(f"{name} at indices that depend on the arguments")
-        g = _move(name, prm, [self.full(d) for d in ins], ins, shape, np.any)
-        z = _move(name, prm, [self.zeros_of(d)[..., None] for d in ins], ins, shape, np.all)
+        g = move(name, prm, [self.full(d) for d in ins], ins, shape, np.any)
+        z = move(name, prm, [self.zeros_of(d)[..., None] for d in ins], ins, shape, np.all)
         if isinstance(g, list):
             return g
         return g, z[..., 0]
@@ -278,67 +269,6 @@ class _Tracer:
         return g
 
 
-def _move(name, prm, arrays, ins, shape, reduce):
-    """The primitive applied to per-operand arrays of the operands' shapes plus one trailing axis."""
-    g, x = arrays[0], ins[0]
-    k, nd = g.shape[-1], len(x.shape)
-    if name == "reshape":
-        return g.reshape(tuple(shape) + (k,))
-    if name == "broadcast_in_dim":
-        idx = [1] * len(shape)
-        for i, d in enumerate(prm["broadcast_dimensions"]):
-            idx[d] = x.shape[i]
-        return np.broadcast_to(g.reshape(idx + [k]), tuple(shape) + (k,))
-    if name == "squeeze":
-        return np.squeeze(g, axis=tuple(prm["dimensions"]))
-    if name == "transpose":
-        return g.transpose(tuple(prm["permutation"]) + (nd,))
-    if name == "rev":
-        return np.flip(g, axis=tuple(prm["dimensions"]))
-    if name == "slice":
-        strides = prm["strides"] or (1,) * nd
-        return g[tuple(slice(a, b, s) for a, b, s in zip(prm["start_indices"], prm["limit_indices"], strides))]
-    if name == "concatenate":
-        return np.concatenate(arrays, prm["dimension"])
-    if name == "stack":
-        return np.stack(arrays, prm["axis"])
-    if name == "split":
-        return np.split(g, np.cumsum(prm["sizes"])[:-1], axis=prm["axis"])
-    if name in REDUCTIONS:
-        return reduce(g, axis=tuple(prm["axes"]))
-    if name in ("cumsum", "cummax", "cummin"):
-        ax, op = prm["axis"], (np.logical_or if reduce is np.any else np.logical_and)
-        h = np.flip(g, ax) if prm["reverse"] else g
-        h = op.accumulate(h, axis=ax)
-        return np.flip(h, ax) if prm["reverse"] else h
-    iota = np.arange(int(np.prod(x.shape, dtype=int)), dtype=np.int64).reshape(x.shape)
-    if name == "gather":                  # the index map: the gather of the operand's flat element indices
-        fill = {"fill_value": -1} if "fill_value" in prm else {}
-        return _take(g, np.asarray(jax.lax.gather_p.bind(iota, ins[1].value(), **{**prm, **fill})))
-    if name == "dynamic_slice":           # XLA clamps the starts into the operand
-        sizes = prm["slice_sizes"]
-        starts = [min(max(int(np.asarray(d.value())), 0), dim - n) for d, dim, n in zip(ins[1:], x.shape, sizes)]
-        return g[tuple(slice(s, s + n) for s, n in zip(starts, sizes))]
-    if name == "pad":
-        idx = np.asarray(jax.lax.pad_p.bind(iota, np.int64(-1), **prm))
-        return np.where((idx < 0)[..., None], np.broadcast_to(arrays[1], idx.shape + (k,)), _take(g, idx))
-    if name == "dynamic_update_slice":
-        upd = ins[1]
-        starts = [min(max(int(np.asarray(d.value())), 0), dim - n) for d, dim, n in zip(ins[2:], x.shape, upd.shape)]
-        out = np.array(g)
-        out[tuple(slice(s, s + n) for s, n in zip(starts, upd.shape))] = arrays[1]
-        return out
-    raise Unsupported(f"no sparsity rule for the primitive {name!r}")
-
-
-def _take(g, idx):
-    """Rows of g (flattened to its last axis) at idx; False where idx < 0 (a fill)."""
-    flat = g.reshape(-1, g.shape[-1])
-    out = flat[np.clip(idx, 0, None)]
-    out[idx < 0] = False
-    return out
-
-
 def _differentiable(name, j):
     """Whether operand j of the primitive carries derivatives (not a predicate, an index or a start)."""
     if name == "select_n":
@@ -348,41 +278,6 @@ def _differentiable(name, j):
     if name == "dynamic_update_slice":
         return j < 2
     return name not in ZERO_DERIVATIVE
-
-
-def _broadcast(prm, x):
-    idx = [1] * len(prm["shape"])
-    for i, d in enumerate(prm["broadcast_dimensions"]):
-        idx[d] = x.shape[i]
-    return np.broadcast_to(x.reshape(idx), prm["shape"])
-
-
-# shape operations evaluated in NumPy (each one JAX evaluates eagerly is compiled first)
-_NUMPY_SHAPED = {"broadcast_in_dim": _broadcast,
-                 "reshape": lambda prm, x: x.reshape(prm["new_sizes"]),
-                 "squeeze": lambda prm, x: np.squeeze(x, tuple(prm["dimensions"])),
-                 "transpose": lambda prm, x: x.transpose(prm["permutation"])}
-
-
-def _evaluate(eqn, values):
-    """The outputs (a list) of one equation at concrete inputs: NumPy for the cheap ones, else JAX."""
-    name = eqn.primitive.name
-    if name in NUMPY:
-        out = NUMPY[name](*values)
-    elif name == "convert_element_type":
-        out = np.asarray(values[0]).astype(eqn.params["new_dtype"])
-    elif name == "select_n":
-        out = np.choose(np.asarray(values[0]).astype(int), values[1:])
-    elif name in _NUMPY_SHAPED:
-        out = _NUMPY_SHAPED[name](eqn.params, *map(np.asarray, values))
-    elif name in ("div", "pow") and all(np.issubdtype(np.asarray(v).dtype, np.floating) for v in values):
-        out = (np.divide if name == "div" else np.power)(*values)
-    else:
-        params = eqn.primitive.get_bind_params(eqn.params)
-        subfuns, params = params if isinstance(params, tuple) else ((), params)     # older JAX: (subfuns, params)
-        out = eqn.primitive.bind(*subfuns, *values, **params)
-    out = out if eqn.primitive.multiple_results else [out]
-    return [np.asarray(o).astype(v.aval.dtype) for o, v in zip(out, eqn.outvars)]
 
 
 def patterns(fn, n, z, *args):

@@ -38,7 +38,7 @@ def tick(m, d, scene, ref: ArmReference, clock, k, playback, y_start, sense, wor
     qd = d.qvel[NQ_OBJECT:]
     tip_bias = np.concatenate([jdp[:, NQ_OBJECT:] @ qd, jdr[:, NQ_OBJECT:] @ qd])
     d.ctrl[:] = torque(np, row, tip, jacp[:, NQ_OBJECT:], jacr[:, NQ_OBJECT:], tip_bias, rot[:, 2], d.qpos[NQ_OBJECT:],
-                       d.qvel[NQ_OBJECT:], d.qfrc_bias[NQ_OBJECT:], M[NQ_OBJECT:, NQ_OBJECT:], clock.latched, coasting)
+                       qd, d.qfrc_bias[NQ_OBJECT:], M[NQ_OBJECT:, NQ_OBJECT:], clock.latched, coasting)
     return clock, fs
 
 

@@ -89,7 +89,6 @@ def row_at(xp, ref: ArmReference, clock, t, timestep, hold=None, coast=False, ah
     hold = CONTROL_PERIOD if hold is None else hold
     row = controller.row_at(xp, ref, clock, t, timestep, coast=coast)
     at, s = controller.sampler(xp, clock, t, timestep, ref.fn.shape[0]), clock.rate
-    later = controller.sampler(xp, clock, t + hold, timestep, ref.fn.shape[0])
     sub = int(round(hold / timestep))
     fn = sum(controller.sampler(xp, clock, t + (i + 0.5) * timestep, timestep, ref.fn.shape[0])(ref.fn)
              for i in range(sub)) / sub
@@ -97,7 +96,7 @@ def row_at(xp, ref: ArmReference, clock, t, timestep, hold=None, coast=False, ah
         fn = xp.where(controller.coasting(xp, ref, clock, t, timestep), 0.0, fn)
     if not ahead:
         return row._replace(fn=fn * s**2, q=at(ref.q), qd=at(ref.qd) * s, qdd=at(ref.qdd) * s**2)
-    qdd = (later(ref.qd) - at(ref.qd)) * s / hold
+    qdd = (controller.sampler(xp, clock, t + hold, timestep, ref.fn.shape[0])(ref.qd) - at(ref.qd)) * s / hold
     cdd = (controller.row_at(xp, ref, clock, t + hold, timestep, coast=coast).cd - row.cd) / hold
     return row._replace(cdd=cdd, fn=fn * s**2, q=at(ref.q), qd=at(ref.qd) * s, qdd=qdd * s)
 

@@ -40,7 +40,7 @@ def tick(mx, m, scene, playback, ref: ArmReference, d, clock, j, y_start, latch_
     jdp, jdr = jac_dot(mx, d, d.site_xpos[site], body)
     qd = d.qvel[NQ_OBJECT:]
     tip_bias = jnp.concatenate([jdp[NQ_OBJECT:].T @ qd, jdr[NQ_OBJECT:].T @ qd])
-    tau = torque(jnp, row, c, jacp[NQ_OBJECT:].T, jacr[NQ_OBJECT:].T, tip_bias, rot[:, 2], d.qpos[NQ_OBJECT:], d.qvel[NQ_OBJECT:],
+    tau = torque(jnp, row, c, jacp[NQ_OBJECT:].T, jacr[NQ_OBJECT:].T, tip_bias, rot[:, 2], d.qpos[NQ_OBJECT:], qd,
                  d.qfrc_bias[NQ_OBJECT:], mjx.full_m(mx, d)[NQ_OBJECT:, NQ_OBJECT:], clock.latched, coasting)
     return d.replace(ctrl=tau.astype(jnp.float32)), f32(clock), fs, read
 

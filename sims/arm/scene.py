@@ -117,9 +117,10 @@ class ArmScene(SceneFields):
         """The ArmReference of a Cartesian Reference: joint rows q, q̇, q̈ by IK of its tip points (one per row)."""
         return arm_reference(self, ref)
 
-    def apparent_mass(self, c, normal) -> float:
+    def apparent_mass(self, c, normal, armature=True) -> float:
         """The tip's apparent mass along n [kg], the arm at rest at the IK of the tip point c (tool along n):
-        1 / (nᵀ Jₚ M⁻¹ Jₚᵀ n), Jₚ the tip's position Jacobian and M the joint-space mass matrix (armature included)."""
+        1 / (nᵀ Jₚ M⁻¹ Jₚᵀ n), Jₚ the tip's position Jacobian and M the joint-space mass matrix (the joints'
+        armature, their rotors' inertia, included unless armature=False: the links' alone)."""
         m = engines.model(self)
         d = mujoco.MjData(m)
         n = np.asarray(normal, float)
@@ -129,8 +130,10 @@ class ArmScene(SceneFields):
         mujoco.mj_jacSite(m, d, jac, None, m.site("ft").id)
         mujoco.mj_fullM(m, d, mass)
         arm = slice(lwr.NQ_OBJECT, None)
-        u = jac[:, arm].T @ n
-        return float(1.0 / (u @ np.linalg.solve(mass[arm, arm], u)))
+        u, M = jac[:, arm].T @ n, mass[arm, arm]
+        if not armature:
+            M = M - np.diag(m.dof_armature[arm])
+        return float(1.0 / (u @ np.linalg.solve(M, u)))
 
     def max_stiffness(self, normal, points) -> float:
         """K_max [N/m]: the largest contact-stage stiffness the controller plays without chatter, for this
