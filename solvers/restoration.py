@@ -45,7 +45,6 @@ def restore(sqp, st) -> str:
     """Run the restoration from st["z"] (st["d"] its derivatives); st moves to its last accepted point
     (multipliers zeroed, iterations counted in st["it"]).  Returns "feasible", "infeasible" or "stalled"."""
     n, me, mi, nb = sqp.sizes
-    diag = sqp.nlp.h.rows == sqp.nlp.h.cols
     zeta, d, h = ZETA_FIRST, st["d"], np.zeros_like(st["d"]["h"])     # h: the constraints' Hessian
     st["le"], st["li"], st["lb"] = np.zeros(me), np.zeros(mi), np.zeros(nb)
     sqp.convex.reset()
@@ -56,7 +55,7 @@ def restore(sqp, st) -> str:
             return "feasible"
         c1 = sqp.l1(d["ce"], d["ci"])
         l, u = sqp.linearised(d, z)
-        p_data = _convexified(sqp, h, diag, zeta)
+        p_data = sqp._convex_hessian(h, floor=zeta)   # the smallest δ ≥ ζ on the SQP's ladder
         step = _step(sqp, d, p_data, l, u, plain=not rejected)
         if step is None:
             return "stalled"
@@ -92,19 +91,6 @@ def restore(sqp, st) -> str:
         if actual >= 0.75 * predicted:
             zeta = max(ZETA_MIN, zeta / 4.0)
     return "stalled"
-
-
-def _convexified(sqp, h, diag, zeta):
-    """h + δI with the smallest δ ≥ ζ (on the SQP's ladder) that makes it positive definite."""
-    def build(delta):
-        p = h.copy()
-        p[diag] += delta
-        return sqp.qp.P.view(p)
-
-    delta, _, _ = sqp.convex.search(build, sqp.sizes[0], floor=zeta)
-    p = h.copy()
-    p[diag] += delta
-    return p
 
 
 def _step(sqp, d, p_data, l, u, plain=True):

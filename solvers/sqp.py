@@ -199,8 +199,8 @@ class SQP:
             st["first_working"]["exact"] = exact[2]
         return QPSolution(exact[0], exact[1], "solved", True, 0)
 
-    def _convex_hessian(self, h, nu=1.0):
-        """h + δI positive definite; δ up to DELTA_MAX × max(1, ν / 1e4): the Hessian's multipliers,
+    def _convex_hessian(self, h, nu=1.0, floor=0.0):
+        """h + δI positive definite, δ ≥ floor; δ up to DELTA_MAX × max(1, ν / 1e4): the Hessian's multipliers,
         and with them the shift it needs, grow with the merit weight ν of the elastic steps."""
         h = np.array(h, dtype=float)
 
@@ -209,7 +209,7 @@ class SQP:
             p[self._diag] += delta
             return self.qp.P.view(p)
 
-        delta, _, _ = self.convex.search(build, self.sizes[0], cap=DELTA_MAX * max(1.0, nu / 1e4))
+        delta, _, _ = self.convex.search(build, self.sizes[0], floor=floor, cap=DELTA_MAX * max(1.0, nu / 1e4))
         h[self._diag] += delta
         return h
 
@@ -223,8 +223,7 @@ class SQP:
         n, me, mi, nb = self.sizes
         d, z = st["d"], st["z"]
         a_data = np.concatenate([d["je"], d["ji"], np.ones(nb)])
-        l = np.concatenate([-d["ce"], np.full(mi, -np.inf), self.lo[self.bounded] - z[self.bounded]])
-        u = np.concatenate([-d["ce"], -d["ci"], self.hi[self.bounded] - z[self.bounded]])
+        l, u = self.linearised(d, z)
         sol, elastic = self._subproblem(st, d, a_data, l, u)
         if sol is None:
             st["status"], st["reason"] = "failed", "the elastic QP failed"

@@ -104,8 +104,10 @@ class Build:
         fns = {k: self.start if k == "start" else getattr(self.kernels, k) for k in names}
         args = {k: (np_params,) if k == "start" else self.kernels.arguments(np_params)[k] for k in names}
         todo = [k for k in names if k not in executables]
-        with ThreadPoolExecutor(max(1, len(todo))) as pool:   # XLA compiles without the GIL: side by side
-            compiled = dict(zip(todo, pool.map(lambda k: store.compile_whole(fns[k], args[k], store.QUICK), todo)))
+        compiled = {}
+        if todo:
+            with ThreadPoolExecutor(len(todo)) as pool:        # XLA compiles without the GIL: side by side
+                compiled = dict(zip(todo, pool.map(lambda k: store.compile_whole(fns[k], args[k], store.QUICK), todo)))
         for k in names:
             wrapped = _Compiled(executables[k] if k in executables else compiled[k], fns[k])
             if k == "start":

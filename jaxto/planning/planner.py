@@ -91,18 +91,19 @@ class Planner:
         default = x0 is None
         hot = self.hot_start and default
         x0 = guess if default else x0
-        self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=self._sqp)
-        res = run(self._sqp, x0, self._hot if hot else None)
+        def solve_from(start, hot_start=None):        # a new SQP on the last one's QP set-ups
+            self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=self._sqp)
+            return run(self._sqp, start, hot_start)
+
+        res = solve_from(x0, self._hot if hot else None)
         if hot and self._hot is not None and res.status != "converged":
             # the path is sensitive on hard tasks (OSQP's coarse guesses later on): never lose a solve
             # to the hot start that OSQP's own guess would converge
-            self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=self._sqp)
-            res = run(self._sqp, x0)
+            res = solve_from(x0)
         if default and res.status in SECOND_GUESS_ON:
             # the rule's guess led the SQP astray: solve again from the coasting guess, IPOPT's default,
             # keeping whichever outcome is the more conclusive
-            self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=self._sqp)
-            res2 = run(self._sqp, self._coasting(params))
+            res2 = solve_from(self._coasting(params))
             if OUTCOME.index(res2.status) < OUTCOME.index(res.status):
                 res = res2
         if hot and res.status == "converged" and res.hot_start is not None:

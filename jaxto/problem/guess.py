@@ -28,13 +28,18 @@ ARRIVAL = 0.25     # the least share of its initial speed the object may reach c
 CAP = 0.9          # the share of M a_max the guess's contact force keeps within
 
 
+def _rising(f_d, alpha, t):
+    """The cd-DS force rising from zero towards f_d, t after contact: f_d (1 − (1 + αt) e^(−αt))."""
+    return f_d * (1.0 - (1.0 + alpha * t) * jnp.exp(-alpha * t))
+
+
 def _halt_time(v, f_d, mass, alpha, decel=0.0):
     """Time for the cd-DS force rising from zero towards f_d, with the friction's deceleration
     decel, to stop mass·v (Newton on the closed form)."""
     def newton(_, t):
         e = jnp.exp(-alpha * t)
         impulse = f_d * (t - 2.0 / alpha + (2.0 + alpha * t) * e / alpha)
-        force = f_d * (1.0 - (1.0 + alpha * t) * e) + mass * decel
+        force = _rising(f_d, alpha, t) + mass * decel
         return t - (impulse - mass * (v - decel * t)) / jnp.maximum(force, 1e-9)   # the momentum friction leaves
 
     return jax.lax.fori_loop(0, 6, newton, mass * v / (f_d + mass * decel) + 2.0 / alpha)
@@ -119,7 +124,7 @@ def approach(s, params):
             mid = (lo + hi) / 2
             a = jnp.exp(mid)
             t = _halt_time(v, f_d, mass, a, decel)
-            over = f_d * (1.0 - (1.0 + a * t) * jnp.exp(-a * t)) > cap
+            over = _rising(f_d, a, t) > cap
             return jnp.where(over, lo, mid), jnp.where(over, mid, hi)
 
         alpha = jnp.exp(jnp.minimum(jax.lax.fori_loop(0, 24, bisect, (a_lo, a_hi))[1],
@@ -165,7 +170,7 @@ def _halt_end_force(params, s, rule):
     if rule["halt"] is None:
         return 0.0
     f_d, a, t = params["force"]["desired"][s.force_stages.index(-1)], rule["alpha"][-1], rule["halt"]
-    return f_d * (1.0 - (1.0 + a * t) * jnp.exp(-a * t))
+    return _rising(f_d, a, t)
 
 
 def durations(s, params, rule):
