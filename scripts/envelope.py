@@ -15,7 +15,8 @@ kind: tasks IPOPT solves, ours converged among them, agreeing with IPOPT's objec
 relative, ours "infeasible" where IPOPT is, every other outcome with its task, the tasks where
 ours converged to a lower objective that IPOPT, started from our plan, confirms as a local optimum,
 and the median and worst iterations and solve times of both.  --sample FILE: IPOPT alone on the drawn tasks, and a
-fixed sample of them with its outcomes written (tests/data/envelope_sample.json, the envelope test's data).
+fixed sample of them with its outcomes written (tests/data/envelope_sample.json, the envelope test's data);
+where IPOPT stopped at an acceptable level only, IPOPT's outcome started from our plan too.
 --rows FILE: each row appended as a JSON line as it is made; --first K: skip the first K tasks
 (to split a run over processes); --merge FILE...: the summaries of earlier runs' rows.
 """
@@ -191,6 +192,21 @@ def sample_rows(out: dict, per_kind: dict) -> list[dict]:
     return picked
 
 
+def confirm_acceptable(rows: list[dict]) -> None:
+    """Where IPOPT stopped only at an acceptable level, ours on the task and IPOPT started from our
+    plan: rows gain ipopt_from_ours_status and ipopt_from_ours_objective (IPOPT's word on our point)."""
+    import casadi_peer  # the peer only here: draw and raw_task serve machines without CasADi
+    for r in rows:
+        if r["ipopt_status"] != "Solved_To_Acceptable_Level":
+            continue
+        raw = raw_task(r["kind"], r)
+        structure, params = scenario.parse(raw)
+        plan = Planner(structure, params).solve(params)
+        if plan.status == "converged":
+            ref = ipopt_from(plan, casadi_peer.build(raw, expand=True))
+            r["ipopt_from_ours_status"], r["ipopt_from_ours_objective"] = ref["status"], ref["objective"]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--kind", nargs="+", default=list(KINDS), choices=list(KINDS))
@@ -220,6 +236,7 @@ def main(argv=None):
     if a.sample:              # IPOPT alone on the drawn tasks, a fixed sample of them written
         out = {kind: {"rows": ipopt_rows(kind, n, a.seed, a.band)} for kind, n in counts.items()}
         picked = sample_rows(out, {k: a.sample_size for k in counts})
+        confirm_acceptable(picked)
         Path(a.sample).write_text(json.dumps({"made_by": "python scripts/envelope.py " + " ".join(argv or sys.argv[1:]),
                                               "tasks": picked}, indent=1))
         print(f"{len(picked)} tasks written to {a.sample}")

@@ -5,7 +5,8 @@ control); a QP for the step; an l1-merit backtracking line search with a second-
 correction against the Maratos effect; multipliers from the polished QP.  When the QP is
 infeasible the step comes from the elastic QP (slacks penalised by the merit weight ν); a
 point where the elastic steps no longer reduce the violation, whatever ν, and where the
-linearised constraints offer no step that would, is reported "infeasible".  Where no shift δ
+linearised constraints offer no step that would, is reported "infeasible"; once the steps are
+exact again at a nearly feasible point, ν returns to ten times what the multipliers need.  Where no shift δ
 convexifies the QP while the point is infeasible, a feasibility restoration (solvers.restoration)
 minimises the violation alone: "infeasible" at its stationary point, else the SQP restarts from
 the feasible point it reaches.  A trial point where the functions or their derivatives are not finite is
@@ -25,7 +26,7 @@ from solvers.qp_osqp import OSQPBackend, QPSolution
 from solvers.restoration import recover
 
 DEFAULTS = dict(max_iterations=200, feasibility_tol=1e-8, stationarity_tol=1e-6,
-                complementarity_tol=1e-6, armijo=1e-4, max_backtracks=12, nu_max=1e8,
+                complementarity_tol=1e-6, armijo=1e-4, max_backtracks=12, nu_max=1e8, nu_reset_viol=1e-6,
                 stall_iterations=6, max_restorations=3, qp_eps=1e-3, qp_polish=False, verbose=False, damped_retry=True, convex_retry=True, row_labels=None)
 
 
@@ -291,7 +292,13 @@ class SQP:
         c1 = self.l1(d["ce"], d["ci"])
         gd = float(d["g"] @ dz)
         ymax = np.max(np.abs(y[: me + mi]), initial=0.0)
-        nu = max(st["nu"], 1.5 * ymax + 1e-3)
+        need = 1.5 * ymax + 1e-3
+        if not elastic and st["viol"] <= self.o["nu_reset_viol"] and st["nu"] > 1e3 * need:
+            # the elastic phase is over and the point nearly feasible: a weight grown there for the
+            # violation (up to ν_max) would now cut every step to the merit's curvature of ν·|c|
+            # (halting steps of 1e-3); back to ten times what the multipliers need
+            st["nu"] = 10.0 * need
+        nu = max(st["nu"], need)
         st["nu"] = nu = min(self.o["nu_max"], nu)
         phi0 = float(d["f"]) + nu * c1
         dphi = gd - nu * c1

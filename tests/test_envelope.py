@@ -4,8 +4,10 @@ tests/data/envelope_sample.json holds tasks of `scripts/envelope.py`'s random dr
 heavy objects, `halt`, `halt_push` and the impact-agnostic `halt`, inside the envelope and in the
 10 % band around it) with the status and objective that the CasADi + IPOPT transcription
 (scripts/casadi_peer.py) reached from its default guess; it was made by the command in its
-"made_by" field.  One planner per structure solves its tasks in sequence from the default guess,
-hot-started as a user's loop would be.
+"made_by" field.  Where IPOPT stopped at an acceptable level only (no optimality certificate), the
+row also holds IPOPT's outcome started from our plan; a lower objective IPOPT converges to there is
+the task's reference.  One planner per structure solves its tasks in sequence from the default
+guess, hot-started as a user's loop would be.
 """
 import json
 from pathlib import Path
@@ -53,11 +55,23 @@ def _name(r):
     return f"{r['kind']}-M{r['mass']:.1f}-v{r['speed']:.2f}"
 
 
-# known gaps (docs/known-issues.md, "Envelope tasks"), strict: they fail the run once they pass
-KNOWN_GAPS = {"halt-M12.2-v0.96": "converges to a lower local optimum (J = 5.0875 against IPOPT's 5.8845)",
-              "agnostic-M32.6-v0.98": "ends at the iteration cap, feasible, from both guesses"}
-CASES = [pytest.param(r, id=_name(r), marks=[pytest.mark.xfail(strict=True, reason=KNOWN_GAPS[_name(r)])]
-                      if _name(r) in KNOWN_GAPS else []) for r in SAMPLE]
+def reference(row):
+    """IPOPT's optimum of a solved row: from its default guess, or the lower one it converges to from
+    our plan where the default guess stopped at an acceptable level only."""
+    ref = row["ipopt_objective"]
+    if row.get("ipopt_from_ours_status") == "Solve_Succeeded":
+        ref = min(ref, row["ipopt_from_ours_objective"])
+    return ref
+
+
+def test_an_acceptable_level_reference_is_a_certified_optimum():
+    acceptable = [r for r in SAMPLE if r["ipopt_status"] == "Solved_To_Acceptable_Level"]
+    assert acceptable and all(r.get("ipopt_from_ours_status") == "Solve_Succeeded" for r in acceptable)
+    assert all(r["ipopt_from_ours_objective"] <= r["ipopt_objective"] + AGREE * max(1.0, abs(r["ipopt_objective"]))
+               for r in acceptable)
+
+
+CASES = [pytest.param(r, id=_name(r)) for r in SAMPLE]
 
 
 @pytest.mark.parametrize("row", CASES)
@@ -66,7 +80,8 @@ def test_an_envelope_task_ends_as_ipopt_does(planners, row):
     plan = planner.solve(task_params(params, row))
     if row["ipopt_status"] in SOLVED:
         assert plan.status == "converged", plan.info
-        assert abs(plan.objective - row["ipopt_objective"]) <= AGREE * max(1.0, abs(row["ipopt_objective"]))
+        ref = reference(row)
+        assert abs(plan.objective - ref) <= AGREE * max(1.0, abs(ref))
     else:
         assert plan.status == "infeasible", plan.info
         labels = planner.options["row_labels"]

@@ -18,7 +18,9 @@ from jaxto.problem.phases import Structure
 from solvers.solve import run
 from solvers.sqp import SQP
 
-SECOND_GUESS_ON = ("failed", "max_iterations")   # outcomes from the default guess worth a second guess
+# outcomes from the default guess worth a second guess: "infeasible" too, since a stationary point of
+# the violation is a local certificate only (the coasting guess then often reaches the optimum)
+SECOND_GUESS_ON = ("infeasible", "failed", "max_iterations")
 OUTCOME = ("converged", "infeasible", "max_iterations", "failed")   # the more conclusive first
 
 
