@@ -251,8 +251,10 @@ class Peer:
                                  + [np.full(P, 0.05), np.full(len(stages), 5.0)] + fd0)
         self.lbx, self.ubx, self.lbg, self.ubg = lbx, ubx, np.array(lbg), np.array(ubg)
         self.nk = nk
+        # bound_relax_factor 0: IPOPT's default relaxes every bound by 1e-8 of its size, and at an
+        # active bound (α at 20) that buys objective beyond the 1e-6 agreement tested against
         opts = {"ipopt.print_level": 0, "print_time": False, "expand": bool(expand),
-                "ipopt.sb": "yes"}
+                "ipopt.sb": "yes", "ipopt.bound_relax_factor": 0.0}
         self.solver = ca.nlpsol("peer", "ipopt", {"x": x, "f": J, "g": ca.vertcat(*g)}, opts)
 
     def solve(self, x0=None):

@@ -13,10 +13,11 @@ their default initial guess, one planner per kind solving its tasks in sequence 
 --full: 500 `halt`, 500 `halt_push` and 200 `agnostic` tasks.  Prints one row per task and, per
 kind: tasks IPOPT solves, ours converged among them, agreeing with IPOPT's objective to 1e-6
 relative, ours "infeasible" where IPOPT is, every other outcome with its task, the tasks where
-ours converged to a lower objective that IPOPT, started from our plan, confirms as a local optimum,
-and the median and worst iterations and solve times of both.  --sample FILE: IPOPT alone on the drawn tasks, and a
+ours converged to a lower objective, or where IPOPT found no solution, that IPOPT started from our
+plan confirms as a local optimum (counted as solved and agreeing), and the median and worst iterations and solve times of both.  --sample FILE: IPOPT alone on the drawn tasks, and a
 fixed sample of them with its outcomes written (tests/data/envelope_sample.json, the envelope test's data);
-where IPOPT stopped at an acceptable level only, IPOPT's outcome started from our plan too.
+where IPOPT's outcome leaves ours unconfirmed (ours lower, or IPOPT without a solution), IPOPT's outcome
+started from our plan too.  IPOPT solves the exact bounds (bound_relax_factor 0, scripts/casadi_peer.py).
 --rows FILE: each row appended as a JSON line as it is made; --first K: skip the first K tasks
 (to split a run over processes); --merge FILE...: the summaries of earlier runs' rows.
 """
@@ -120,28 +121,49 @@ def ipopt_from(plan, peer) -> dict:
     return peer.solve(x0=x0)
 
 
+def needs_word(r) -> bool:
+    """Whether IPOPT's outcome from its default guess leaves ours unconfirmed: ours converged to a lower
+    objective, or where IPOPT found no solution."""
+    if r["status"] != "converged":
+        return False
+    if r["ipopt_status"] != "Solve_Succeeded":
+        return True
+    return r["objective"] < r["ipopt_objective"] - AGREE * max(1.0, abs(r["ipopt_objective"]))
+
+
 def check_disagreements(kind: str, rows: list[dict]) -> None:
-    """For each task where ours converged elsewhere than IPOPT: ours again and IPOPT from that plan
-    (rows gain ours_again_objective, ipopt_from_ours_status and ipopt_from_ours_objective)."""
+    """For each task where ours converged and IPOPT did not agree (`needs_word`): ours again and IPOPT
+    from that plan (rows gain ours_again_objective, ipopt_from_ours_status and ipopt_from_ours_objective)."""
     import casadi_peer  # the peer only here: draw and raw_task serve machines without CasADi
     planner = None
     for r in rows:
-        if not (r["status"] == "converged" and r["ipopt_status"] in IPOPT_SOLVED and r["rel_diff"] > AGREE):
+        if not needs_word(r):
             continue
         raw = raw_task(kind, r)
         structure, params = scenario.parse(raw)
         planner = planner or Planner(structure, params)
         plan = planner.solve(params)               # the task again (from the row's rounded figures)
+        if plan.status != "converged":
+            continue
         ref = ipopt_from(plan, casadi_peer.build(raw, expand=True))
         r["ipopt_from_ours_status"], r["ipopt_from_ours_objective"] = ref["status"], ref["objective"]
         r["ours_again_objective"] = plan.objective
 
 
+def confirmed(r) -> bool:
+    """Ours converged where IPOPT, started from our plan, converges to the same objective, and no higher
+    than IPOPT's own optimum from its default guess."""
+    if r["status"] != "converged" or r.get("ipopt_from_ours_status") != "Solve_Succeeded":
+        return False
+    same = abs(r["ipopt_from_ours_objective"] - r["ours_again_objective"]) <= AGREE * max(1.0, abs(r["ours_again_objective"]))
+    return same and (r["ipopt_status"] != "Solve_Succeeded" or r["objective"] < r["ipopt_objective"])
+
+
 def summary(rows: list[dict]) -> dict:
     """The per-kind figures of the module's docstring."""
-    solved = [r for r in rows if r["ipopt_status"] in IPOPT_SOLVED]
-    infeasible = [r for r in rows if r["ipopt_status"] in IPOPT_INFEASIBLE]
-    agree = [r for r in solved if r["status"] == "converged" and r["rel_diff"] <= AGREE]
+    solved = [r for r in rows if r["ipopt_status"] in IPOPT_SOLVED or confirmed(r)]
+    infeasible = [r for r in rows if r["ipopt_status"] in IPOPT_INFEASIBLE and not confirmed(r)]
+    agree = [r for r in solved if r["status"] == "converged" and (r["rel_diff"] <= AGREE or confirmed(r))]
     other = {}
     for r in rows:
         ok = (r in agree) or (r in infeasible and r["status"] == "infeasible")
@@ -153,16 +175,15 @@ def summary(rows: list[dict]) -> dict:
         return {"median": float(np.median(v)), "worst": float(np.max(v))} if v else None
 
     conv = [r for r in solved if r["status"] == "converged"]
-    lower = [r["task"] for r in conv if r["rel_diff"] > AGREE and r["objective"] < r["ipopt_objective"]
-             and r.get("ipopt_from_ours_status") in IPOPT_SOLVED
-             and abs(r["ipopt_from_ours_objective"] - r["ours_again_objective"])
-             <= AGREE * max(1.0, abs(r["ours_again_objective"]))]
-    return dict(lower_local_optimum_confirmed_by_ipopt=lower,tasks=len(rows), outside_envelope=sum(not r["inside"] for r in rows), ipopt_solved=len(solved),
+    by_ipopt = [r for r in rows if r["ipopt_status"] in IPOPT_SOLVED]
+    return dict(tasks=len(rows), outside_envelope=sum(not r["inside"] for r in rows),
+                ipopt_solved=len(by_ipopt), solved_by_ours_confirmed_by_ipopt=[r["task"] for r in solved if r not in by_ipopt],
+                lower_local_optimum_confirmed_by_ipopt=[r["task"] for r in by_ipopt if confirmed(r)],
                 converged=len(conv), agree=len(agree), ipopt_infeasible=len(infeasible),
                 infeasible_too=sum(r["status"] == "infeasible" for r in infeasible), other=other,
-                iterations=spread("iterations", conv), ipopt_iterations=spread("ipopt_iterations", solved),
-                seconds=spread("seconds", conv), ipopt_seconds=spread("ipopt_seconds", solved),
-                median_time_ratio=(float(np.median([r["ipopt_seconds"] / r["seconds"] for r in conv]))
+                iterations=spread("iterations", conv), ipopt_iterations=spread("ipopt_iterations", by_ipopt),
+                seconds=spread("seconds", conv), ipopt_seconds=spread("ipopt_seconds", by_ipopt),
+                median_time_ratio=(float(np.median([r["ipopt_seconds"] / r["seconds"] for r in conv if r in by_ipopt]))
                                    if conv else None))
 
 
@@ -192,17 +213,18 @@ def sample_rows(out: dict, per_kind: dict) -> list[dict]:
     return picked
 
 
-def confirm_acceptable(rows: list[dict]) -> None:
-    """Where IPOPT stopped only at an acceptable level, ours on the task and IPOPT started from our
-    plan: rows gain ipopt_from_ours_status and ipopt_from_ours_objective (IPOPT's word on our point)."""
+def confirm_sample(rows: list[dict]) -> None:
+    """Ours on each sample task (one planner per kind, in sequence) and, where IPOPT's outcome leaves it
+    unconfirmed (`needs_word`), IPOPT started from our plan: such rows gain ipopt_from_ours_status and
+    ipopt_from_ours_objective (IPOPT's word on our point)."""
     import casadi_peer  # the peer only here: draw and raw_task serve machines without CasADi
+    planners = {}
     for r in rows:
-        if r["ipopt_status"] != "Solved_To_Acceptable_Level":
-            continue
         raw = raw_task(r["kind"], r)
         structure, params = scenario.parse(raw)
-        plan = Planner(structure, params).solve(params)
-        if plan.status == "converged":
+        planner = planners.setdefault(r["kind"], Planner(structure, params))
+        plan = planner.solve(params)
+        if needs_word({**r, "status": plan.status, "objective": plan.objective}):
             ref = ipopt_from(plan, casadi_peer.build(raw, expand=True))
             r["ipopt_from_ours_status"], r["ipopt_from_ours_objective"] = ref["status"], ref["objective"]
 
@@ -236,7 +258,7 @@ def main(argv=None):
     if a.sample:              # IPOPT alone on the drawn tasks, a fixed sample of them written
         out = {kind: {"rows": ipopt_rows(kind, n, a.seed, a.band)} for kind, n in counts.items()}
         picked = sample_rows(out, {k: a.sample_size for k in counts})
-        confirm_acceptable(picked)
+        confirm_sample(picked)
         Path(a.sample).write_text(json.dumps({"made_by": "python scripts/envelope.py " + " ".join(argv or sys.argv[1:]),
                                               "tasks": picked}, indent=1))
         print(f"{len(picked)} tasks written to {a.sample}")

@@ -24,13 +24,16 @@ def _tri(a, b, lower=True, trans=False):
 class BlockKKT:
     """The interface of `DenseKKT` (ops, pmv, amv, armv, factor, solve) on the block structure."""
 
-    def __init__(self, P: COO, A: COO, blocks: int, size: int):
+    def __init__(self, P: COO, A: COO, blocks: int, size: int, unroll: int = 1):
+        """unroll: block steps per iteration of the scans (`lax.scan`'s unroll; K: straight-line code,
+        no loop, which on a GPU saves a loop condition read back per step at the price of compile time)."""
         n = P.shape[0]
         K, b = blocks, size
         G = n - K * b
         if G < 0:
             raise ValueError(f"blocks: {K} blocks of {b} exceed the {n} variables")
         self.P, self.A, self.K, self.b, self.G = P, A, K, b, G
+        self.unroll = max(1, min(int(unroll), K))
         blk = lambda c: np.where(c < K * b, c // b, -1)
         # --- P entries → flat positions in a buffer [D (K,b,b) | L (K,b,b) | B (K,b,G) | Gg (G,G)]
         oD, oL, oB, oG = 0, K * b * b, 2 * K * b * b, 2 * K * b * b + K * b * G
@@ -182,7 +185,7 @@ class BlockKKT:
 
         z = jnp.zeros((b, b), D.dtype)
         (_, _, S), (Ci, E, F) = jax.lax.scan(body, (z, jnp.zeros((G, b), D.dtype), jnp.zeros((G, G), D.dtype)),
-                                             (D, L, B))
+                                             (D, L, B), unroll=self.unroll)
         Cg = jnp.linalg.cholesky(Gg - S)
         fac = (Ci, E, F, Cg)
         ok = jnp.all(jnp.isfinite(Ci)) & jnp.all(jnp.isfinite(Cg))
@@ -200,7 +203,7 @@ class BlockKKT:
             return uk, uk
 
         E_prev = jnp.concatenate([jnp.zeros_like(E[:1]), E[:-1]])
-        _, u = jax.lax.scan(fwd, jnp.zeros(b, rhs.dtype), (Ci, E_prev, r))
+        _, u = jax.lax.scan(fwd, jnp.zeros(b, rhs.dtype), (Ci, E_prev, r), unroll=self.unroll)
         ug = _tri(Cg, rg - jnp.einsum("kgb,kb->g", F, u))
         xg = _tri(Cg, ug, trans=True)
 
@@ -209,5 +212,5 @@ class BlockKKT:
             xk = Cik.T @ (uk - Ek.T @ x_next - Fk.T @ xg)
             return xk, xk
 
-        _, x = jax.lax.scan(bwd, jnp.zeros(b, rhs.dtype), (Ci, E, F, u), reverse=True)
+        _, x = jax.lax.scan(bwd, jnp.zeros(b, rhs.dtype), (Ci, E, F, u), reverse=True, unroll=self.unroll)
         return jnp.concatenate([x.reshape(-1), xg])

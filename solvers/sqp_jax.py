@@ -35,7 +35,8 @@ DEFAULTS = dict(max_iterations=200, feasibility_tol=1e-8, stationarity_tol=1e-6,
                 armijo=1e-4, max_backtracks=12, nu_max=1e8, stall_iterations=6,
                 qp_eps=1e-5, qp_max_iter=1000, qp_scaling=10,
                 qp_inverse=None,     # ADMM by an explicit M⁻¹ (see qp_jax); None: on a GPU, not on the CPU
-                qp="admm", ipm_eps=1e-9, ipm_max_iter=40)
+                qp="admm", ipm_eps=1e-9, ipm_max_iter=40,
+                kkt_unroll=1)        # block steps per scan iteration of the block-banded factor (BlockKKT)
 QP_METHODS = ("admm", "ipm")
 
 
@@ -93,7 +94,8 @@ class JaxSQP:
         self.H = COO(nlp.h.rows, nlp.h.cols, (n, n), True)
         self.A = COO(np.concatenate([nlp.je.rows, me + nlp.ji.rows, me + mi + np.arange(nb)]),
                      np.concatenate([nlp.je.cols, nlp.ji.cols, self.bounded]), (self.m, n))
-        self.kkt = BlockKKT(self.H, self.A, *blocks) if blocks else DenseKKT(self.H, self.A)
+        self.kkt = (BlockKKT(self.H, self.A, *blocks, unroll=self.o["kkt_unroll"]) if blocks
+                    else DenseKKT(self.H, self.A))
         # one product an ADMM iteration instead of the factor's 62 sequential block steps: on an H200
         # 1024 tasks 41.9 → 37.1 s and one solve 2.1 → 1.0 s; 3× slower on a CPU
         inverse = self.o["qp_inverse"]

@@ -4,9 +4,9 @@ tests/data/envelope_sample.json holds tasks of `scripts/envelope.py`'s random dr
 heavy objects, `halt`, `halt_push` and the impact-agnostic `halt`, inside the envelope and in the
 10 % band around it) with the status and objective that the CasADi + IPOPT transcription
 (scripts/casadi_peer.py) reached from its default guess; it was made by the command in its
-"made_by" field.  Where IPOPT stopped at an acceptable level only (no optimality certificate), the
-row also holds IPOPT's outcome started from our plan; a lower objective IPOPT converges to there is
-the task's reference.  One planner per structure solves its tasks in sequence from the default
+"made_by" field.  Where that outcome left ours unconfirmed (ours lower, or IPOPT without a
+solution), the row also holds IPOPT's outcome started from our plan; where IPOPT converges there,
+the task is solved and the lower of IPOPT's two optima is its reference.  One planner per structure solves its tasks in sequence from the default
 guess, hot-started as a user's loop would be.
 """
 import json
@@ -48,27 +48,29 @@ def test_the_sample_covers_the_envelope():
     masses = [r["mass"] for r in SAMPLE]
     assert len(SAMPLE) >= 60 and kinds == {"halt", "halt_push", "agnostic"}
     assert min(masses) < 8 and max(masses) > 28
-    assert 3 <= sum(r["ipopt_status"] not in SOLVED for r in SAMPLE) <= len(SAMPLE) // 4
+    assert 3 <= sum(not solved(r) for r in SAMPLE) <= len(SAMPLE) // 4
 
 
 def _name(r):
     return f"{r['kind']}-M{r['mass']:.1f}-v{r['speed']:.2f}"
 
 
+def solved(row):
+    return row["ipopt_status"] in SOLVED or row.get("ipopt_from_ours_status") == "Solve_Succeeded"
+
+
 def reference(row):
-    """IPOPT's optimum of a solved row: from its default guess, or the lower one it converges to from
-    our plan where the default guess stopped at an acceptable level only."""
-    ref = row["ipopt_objective"]
-    if row.get("ipopt_from_ours_status") == "Solve_Succeeded":
-        ref = min(ref, row["ipopt_from_ours_objective"])
-    return ref
+    """IPOPT's optimum of a solved row: from its default guess, or the lower one it converges to from our plan."""
+    refs = [row[k] for k, s in (("ipopt_objective", "ipopt_status"), ("ipopt_from_ours_objective", "ipopt_from_ours_status"))
+            if row.get(s) in SOLVED]
+    return min(refs)
 
 
-def test_an_acceptable_level_reference_is_a_certified_optimum():
-    acceptable = [r for r in SAMPLE if r["ipopt_status"] == "Solved_To_Acceptable_Level"]
-    assert acceptable and all(r.get("ipopt_from_ours_status") == "Solve_Succeeded" for r in acceptable)
+def test_a_reference_from_our_plan_is_no_higher_than_ipopts_own():
+    word = [r for r in SAMPLE if "ipopt_from_ours_status" in r]
+    assert word and all(r["ipopt_from_ours_status"] == "Solve_Succeeded" for r in word)
     assert all(r["ipopt_from_ours_objective"] <= r["ipopt_objective"] + AGREE * max(1.0, abs(r["ipopt_objective"]))
-               for r in acceptable)
+               for r in word if r["ipopt_status"] in SOLVED)
 
 
 CASES = [pytest.param(r, id=_name(r)) for r in SAMPLE]
@@ -78,7 +80,7 @@ CASES = [pytest.param(r, id=_name(r)) for r in SAMPLE]
 def test_an_envelope_task_ends_as_ipopt_does(planners, row):
     planner, params = planners[row["kind"]]
     plan = planner.solve(task_params(params, row))
-    if row["ipopt_status"] in SOLVED:
+    if solved(row):
         assert plan.status == "converged", plan.info
         ref = reference(row)
         assert abs(plan.objective - ref) <= AGREE * max(1.0, abs(ref))

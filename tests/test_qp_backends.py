@@ -112,14 +112,15 @@ def _banded(rng, K=6, b=4, G=2, rows_per_block=5):
     return P, A, K, b
 
 
-def test_block_kkt_equals_dense_and_detects_indefinite():
+@pytest.mark.parametrize("unroll", [1, 4, 6])
+def test_block_kkt_equals_dense_and_detects_indefinite(unroll):
     rng = np.random.default_rng(0)
     P, A, K, b = _banded(rng)
     pd = jnp.asarray(rng.standard_normal(len(P.rows)))
     ad = jnp.asarray(rng.standard_normal(len(A.rows)))
     w = jnp.asarray(rng.uniform(0.1, 10, A.shape[0]))
     rhs = jnp.asarray(rng.standard_normal(P.shape[0]))
-    blk, den = BlockKKT(P, A, K, b), DenseKKT(P, A)
+    blk, den = BlockKKT(P, A, K, b, unroll=unroll), DenseKKT(P, A)
     shift = 1.0 + float(jnp.max(jnp.abs(jnp.linalg.eigvalsh(P.dense(pd)))))
     fb, okb = jax.jit(lambda: blk.factor(blk.ops(pd, ad), w, shift))()
     fd, okd = den.factor(den.ops(pd, ad), w, shift)

@@ -34,10 +34,12 @@ class Planner:
         that the last converged such solve's first QP settled on (the default guesses of all tasks
         share their structure) before asking OSQP for a guess (docs/method.md): the same optimum to the
         tolerances (the first QP is nonconvex, so the path may differ).
-        A hot-started solve that does not converge is solved again without.  False: OSQP's guess
-        every time.  A solve from the default guess that does not converge is solved again from the
-        coasting guess (IPOPT's default) and the more conclusive outcome kept ("converged", then
-        "infeasible"); one that ends "infeasible" (at a stationary point of the violation) is not."""
+        A solve that does not converge is solved again as by a planner built for that task alone
+        (without the hot start, on its own variable scaling and new QP set-ups), and one from the
+        default guess that still does not converge (an "infeasible" too: a stationary point of the
+        violation is a local certificate) again from the coasting guess (IPOPT's default); the more
+        conclusive outcome is kept ("converged", then "infeasible").  hot_start False: OSQP's guess
+        every time."""
         self.structure = structure
         self.build = Build.of(structure, reference_params)
         self.tr = self.build.tr
@@ -93,19 +95,30 @@ class Planner:
         default = x0 is None
         hot = self.hot_start and default
         x0 = guess if default else x0
-        def solve_from(start, hot_start=None):        # a new SQP on the last one's QP set-ups
-            self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=self._sqp)
-            return run(self._sqp, start, hot_start)
+        alone = []                                     # this task's own NLP, made where a retry needs it
 
+        def solve_from(start, hot_start=None, fresh=False):
+            # fresh: as a planner built for this task alone (its own variable scaling, new OSQP set-ups)
+            # rather than on the reference task's scaling and the last task's set-ups; the path of
+            # a hard task depends on both
+            if not fresh:
+                self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=self._sqp)
+                return run(self._sqp, start, hot_start)
+            alone[:] = alone or [self.build.nlp(params)]
+            return run(SQP(alone[0], lo, hi, params, self.options), start)
+
+        first = self._sqp is None                      # this planner's first solve: fresh set-ups, no hot start
         res = solve_from(x0, self._hot if hot else None)
-        if hot and self._hot is not None and res.status != "converged":
-            # the path is sensitive on hard tasks (OSQP's coarse guesses later on): never lose a solve
-            # to the hot start that OSQP's own guess would converge
-            res = solve_from(x0)
+        if res.status != "converged" and not first:
+            # never lose a solve to the hot start, the reference's scaling or another task's set-ups
+            # that a planner built for this task alone would converge
+            res2 = solve_from(x0, fresh=True)
+            if OUTCOME.index(res2.status) < OUTCOME.index(res.status):
+                res = res2
         if default and res.status in SECOND_GUESS_ON:
             # the rule's guess led the SQP astray: solve again from the coasting guess, IPOPT's default,
             # keeping whichever outcome is the more conclusive
-            res2 = solve_from(self._coasting(params))
+            res2 = solve_from(self._coasting(params), fresh=True)
             if OUTCOME.index(res2.status) < OUTCOME.index(res.status):
                 res = res2
         if hot and res.status == "converged" and res.hot_start is not None:
