@@ -88,3 +88,32 @@ def test_an_envelope_task_ends_as_ipopt_does(planners, row):
         assert plan.status == "infeasible", plan.info
         labels = planner.options["row_labels"]
         assert plan.info["blocking"] in set(labels["eq"]) | set(labels["ineq"])
+
+
+# tasks of `python scripts/envelope.py --full` (seed 0) whose first solve in the run's sequence does not
+# converge, with IPOPT's optimum from its default guess: halt_push 209 on the scaling of the planner's
+# reference task (206) after 208; the agnostic 89 at a local stationary point of the violation
+SEQUENCES = {
+    "halt_push": [dict(mass=18.7984475409747, speed=0.6529595660755629, lo=0.24805130089043875, length=0.718582495959385,
+                       c0=0.4098464839844922, f_d=39.983768624481826, a_max=13.652518225138461, y_goal=0.22093906769121538),
+                  dict(mass=10.62168172636174, speed=0.6889146111968758, lo=0.25904574467263997, length=0.684293461954314,
+                       c0=0.6664444123428045, f_d=16.788931719584053, a_max=8.62683241611622, y_goal=0.2641139706385933),
+                  dict(mass=11.458780132375589, speed=0.3226720547257525, lo=0.3218395582090782, length=0.8188847854342319,
+                       c0=0.6039518759950027, f_d=40.91711808278167, a_max=9.646087989190594, y_goal=0.32729403707405913,
+                       ipopt_objective=-19.358208140796172)],
+    "agnostic": [dict(mass=29.36258591305988, speed=0.8183377839423664, lo=0.15117231931910619, length=0.5302311647169722,
+                      c0=0.4850594366056082, f_d=18.029104965564336, a_max=14.709520833228437, ipopt_objective=0.18697396676318465)],
+}
+
+
+@pytest.mark.parametrize("kind", sorted(SEQUENCES))
+def test_a_task_whose_first_solve_fails_converges_to_ipopts_optimum(planners, kind):
+    """The planner built on the sequence's first task (its scaling), solving the rest in order."""
+    rows = SEQUENCES[kind]
+    structure, params = planners[kind][0].structure, planners[kind][1]
+    planner = Planner(structure, task_params(params, rows[0]))
+    for row in rows[1:] or rows:
+        plan = planner.solve(task_params(params, row))
+    ref = rows[-1]["ipopt_objective"]
+    assert plan.status == "converged", plan.info
+    assert abs(plan.objective - ref) <= AGREE * max(1.0, abs(ref))

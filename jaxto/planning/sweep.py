@@ -17,7 +17,10 @@ from jaxto.planning.planner import Planner
 from jaxto.problem import scenario
 from solvers.result import STATUSES
 
-GPU_LANES = 256      # lanes per non-CPU device by default (docs/benchmarks.md: the batch against lanes)
+# lanes per non-CPU device by default, by QP method (docs/benchmarks.md#batches-on-a-gpu: 1024 `halt`
+# tasks on an H100 with interior-point QPs in 0.59 s all at once against 0.97 s in lanes of 256;
+# with ADMM's thousands of lockstep iterations lanes of 256 were the fastest)
+GPU_LANES = {"ipm": 0, "admm": 256}
 
 
 def parse_values(spec: str) -> np.ndarray:
@@ -45,7 +48,7 @@ class Sweep:
 
     lanes: how many tasks each device solves in lockstep (`jax.vmap`), the batch being mapped
     over in chunks of that many (`lax.map`); 0: all of them at once; None: 1 on CPU devices and
-    GPU_LANES elsewhere.  A vmapped `while_loop` runs every member until the slowest converges and
+    GPU_LANES of the planner's QP method elsewhere.  A vmapped `while_loop` runs every member until the slowest converges and
     both sides of each branch, which a GPU absorbs in parallel but a CPU pays for."""
 
     def __init__(self, planner: JitPlanner, params, key: str, devices=None, lanes=None):
@@ -54,7 +57,8 @@ class Sweep:
         self.mesh = sharding.mesh(devices)
         self.devices = sharding.names(self.mesh)
         if lanes is None:
-            lanes = 1 if self.mesh.devices.flat[0].platform == "cpu" else GPU_LANES
+            lanes = (1 if self.mesh.devices.flat[0].platform == "cpu"
+                     else GPU_LANES[planner.options.get("qp", "admm")])
         self.lanes = lanes
         one = lambda v: planner.solve(scenario.set_path(params, key, v))   # noqa: E731
         batched = (jax.vmap(one) if not lanes else
