@@ -256,6 +256,15 @@ class Peer:
         opts = {"ipopt.print_level": 0, "print_time": False, "expand": bool(expand),
                 "ipopt.sb": "yes", "ipopt.bound_relax_factor": 0.0}
         self.solver = ca.nlpsol("peer", "ipopt", {"x": x, "f": J, "g": ca.vertcat(*g)}, opts)
+        self._fg = ca.Function("fg", [x], [J, ca.vertcat(*g)])
+
+    def evaluate(self, x):
+        """(objective, largest violation of the constraints and bounds) of this transcription at x."""
+        f, g = (np.asarray(v, float).ravel() for v in self._fg(np.asarray(x, float)))
+        x = np.asarray(x, float)
+        viol = max(0.0, np.max(self.lbg - g, initial=0.0), np.max(g - self.ubg, initial=0.0),
+                   np.max(self.lbx - x, initial=0.0), np.max(x - self.ubx, initial=0.0))
+        return float(f[0]), float(viol)
 
     def solve(self, x0=None):
         """Solve from the default initial guess (or x0); returns the result dict."""

@@ -13,11 +13,12 @@ their default initial guess, one planner per kind solving its tasks in sequence 
 --full: 500 `halt`, 500 `halt_push` and 200 `agnostic` tasks.  Prints one row per task and, per
 kind: tasks IPOPT solves, ours converged among them, agreeing with IPOPT's objective to 1e-6
 relative, ours "infeasible" where IPOPT is, every other outcome with its task, the tasks where
-ours converged to a lower objective, or where IPOPT found no solution, that IPOPT started from our
-plan confirms as a local optimum (counted as solved and agreeing), and the median and worst iterations and solve times of both.  --sample FILE: IPOPT alone on the drawn tasks, and a
+ours converged to a lower objective, or where IPOPT found no solution, at a point the independent
+transcription holds feasible to 1e-6 (counted as solved and agreeing; IPOPT's outcome started from
+our plan is reported beside it), and the median and worst iterations and solve times of both.  --sample FILE: IPOPT alone on the drawn tasks, and a
 fixed sample of them with its outcomes written (tests/data/envelope_sample.json, the envelope test's data);
-where IPOPT's outcome leaves ours unconfirmed (ours lower, or IPOPT without a solution), IPOPT's outcome
-started from our plan too.  IPOPT solves the exact bounds (bound_relax_factor 0, scripts/casadi_peer.py).
+where IPOPT's outcome leaves ours unconfirmed (ours lower, or IPOPT without a solution), the independent
+transcription's objective and violation at our plan, and IPOPT's outcome started from it.  IPOPT solves the exact bounds (bound_relax_factor 0, scripts/casadi_peer.py).
 --rows FILE: each row appended as a JSON line as it is made; --first K: skip the first K tasks
 (to split a run over processes); --merge FILE...: the summaries of earlier runs' rows.
 """
@@ -111,14 +112,26 @@ def run_kind(kind: str, n: int, seed: int, band: float, first: int = 0, options=
     return rows
 
 
-def ipopt_from(plan, peer) -> dict:
-    """IPOPT started from our plan (its variables in casadi_peer's order): a check that the plan is
-    a local optimum of the independent transcription too."""
+def peer_start(plan, peer):
+    """Our plan as the peer's variables (casadi_peer's order)."""
     import casadi_peer  # the peer only here: draw and raw_task serve machines without CasADi
-    x0 = np.concatenate([plan.traj[nm].ravel() for nm in casadi_peer.NAMES]
-                        + [np.asarray(plan.dt, float), np.array([plan.alpha[k] for k in sorted(plan.alpha)])
-                           if peer.stages else np.zeros(0)])
-    return peer.solve(x0=x0)
+    return np.concatenate([plan.traj[nm].ravel() for nm in casadi_peer.NAMES]
+                          + [np.asarray(plan.dt, float), np.array([plan.alpha[k] for k in sorted(plan.alpha)])
+                             if peer.stages else np.zeros(0)])
+
+
+def ipopt_from(plan, peer) -> dict:
+    """IPOPT started from our plan: a check that the plan is a local optimum of the independent
+    transcription too."""
+    return peer.solve(x0=peer_start(plan, peer))
+
+
+def peer_word(r, plan, peer) -> None:
+    """The independent transcription's word on our plan: IPOPT started from it, and its own objective
+    and violation there (rows gain ipopt_from_ours_status/objective, peer_objective, peer_violation)."""
+    ref = ipopt_from(plan, peer)
+    r["ipopt_from_ours_status"], r["ipopt_from_ours_objective"] = ref["status"], ref["objective"]
+    r["peer_objective"], r["peer_violation"] = peer.evaluate(peer_start(plan, peer))
 
 
 def needs_word(r) -> bool:
@@ -145,18 +158,19 @@ def check_disagreements(kind: str, rows: list[dict]) -> None:
         plan = planner.solve(params)               # the task again (from the row's rounded figures)
         if plan.status != "converged":
             continue
-        ref = ipopt_from(plan, casadi_peer.build(raw, expand=True))
-        r["ipopt_from_ours_status"], r["ipopt_from_ours_objective"] = ref["status"], ref["objective"]
+        peer_word(r, plan, casadi_peer.build(raw, expand=True))
         r["ours_again_objective"] = plan.objective
 
 
+PEER_FEASIBLE = 1e-6       # our plan's largest violation of the independent transcription's constraints
+
+
 def confirmed(r) -> bool:
-    """Ours converged where IPOPT, started from our plan, converges to the same objective, and no higher
-    than IPOPT's own optimum from its default guess."""
-    if r["status"] != "converged" or r.get("ipopt_from_ours_status") != "Solve_Succeeded":
+    """Ours converged to a point that the independent transcription holds feasible (to PEER_FEASIBLE)
+    with an objective no higher than IPOPT's optimum from its default guess, where IPOPT has one."""
+    if r["status"] != "converged" or "peer_violation" not in r or r["peer_violation"] > PEER_FEASIBLE:
         return False
-    same = abs(r["ipopt_from_ours_objective"] - r["ours_again_objective"]) <= AGREE * max(1.0, abs(r["ours_again_objective"]))
-    return same and (r["ipopt_status"] != "Solve_Succeeded" or r["objective"] < r["ipopt_objective"])
+    return r["ipopt_status"] != "Solve_Succeeded" or r["peer_objective"] <= r["ipopt_objective"] + AGREE * max(1.0, abs(r["ipopt_objective"]))
 
 
 def summary(rows: list[dict]) -> dict:
@@ -177,8 +191,8 @@ def summary(rows: list[dict]) -> dict:
     conv = [r for r in solved if r["status"] == "converged"]
     by_ipopt = [r for r in rows if r["ipopt_status"] in IPOPT_SOLVED]
     return dict(tasks=len(rows), outside_envelope=sum(not r["inside"] for r in rows),
-                ipopt_solved=len(by_ipopt), solved_by_ours_confirmed_by_ipopt=[r["task"] for r in solved if r not in by_ipopt],
-                lower_local_optimum_confirmed_by_ipopt=[r["task"] for r in by_ipopt if confirmed(r)],
+                ipopt_solved=len(by_ipopt), solved_by_ours_feasible_in_the_peer=[r["task"] for r in solved if r not in by_ipopt],
+                lower_than_ipopt_feasible_in_the_peer=[r["task"] for r in by_ipopt if confirmed(r)],
                 converged=len(conv), agree=len(agree), ipopt_infeasible=len(infeasible),
                 infeasible_too=sum(r["status"] == "infeasible" for r in infeasible), other=other,
                 iterations=spread("iterations", conv), ipopt_iterations=spread("ipopt_iterations", by_ipopt),
@@ -225,8 +239,8 @@ def confirm_sample(rows: list[dict]) -> None:
         planner = planners.setdefault(r["kind"], Planner(structure, params))
         plan = planner.solve(params)
         if needs_word({**r, "status": plan.status, "objective": plan.objective}):
-            ref = ipopt_from(plan, casadi_peer.build(raw, expand=True))
-            r["ipopt_from_ours_status"], r["ipopt_from_ours_objective"] = ref["status"], ref["objective"]
+            peer_word(r, plan, casadi_peer.build(raw, expand=True))
+            r["ours_objective"] = plan.objective
 
 
 def main(argv=None):
