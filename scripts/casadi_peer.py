@@ -79,10 +79,14 @@ def _tangents(n):
 
 
 class Peer:
-    """The NLP built once for one scenario; `solve()` runs IPOPT from the default guess."""
+    """The NLP built once for one scenario; `solve()` runs IPOPT from the default guess.
+
+    exact_bounds: IPOPT on the bounds as given (``bound_relax_factor`` 0) instead of its default, which
+    relaxes every bound by 1e-8 of its size: at an active bound (α at 20) that buys objective beyond
+    the 1e-6 to which the envelope compares optima, and costs IPOPT iterations (halt: 66 against 36)."""
 
     def __init__(self, scn, expand=True, agnostic=None, desired=None, free_stages=(-1, 1), goal_stage=1,
-                 priced="all", contact_time=None, horizon=None, dt_free=None, push_per_m=None):
+                 priced="all", contact_time=None, horizon=None, dt_free=None, push_per_m=None, exact_bounds=False):
         self.scn = scn
         method = scn.get("method", "aware")
         self.agnostic = (method == "agnostic") if agnostic is None else bool(agnostic)
@@ -251,10 +255,8 @@ class Peer:
                                  + [np.full(P, 0.05), np.full(len(stages), 5.0)] + fd0)
         self.lbx, self.ubx, self.lbg, self.ubg = lbx, ubx, np.array(lbg), np.array(ubg)
         self.nk = nk
-        # bound_relax_factor 0: IPOPT's default relaxes every bound by 1e-8 of its size, and at an
-        # active bound (α at 20) that buys objective beyond the 1e-6 agreement tested against
         opts = {"ipopt.print_level": 0, "print_time": False, "expand": bool(expand),
-                "ipopt.sb": "yes", "ipopt.bound_relax_factor": 0.0}
+                "ipopt.sb": "yes", **({"ipopt.bound_relax_factor": 0.0} if exact_bounds else {})}
         self.solver = ca.nlpsol("peer", "ipopt", {"x": x, "f": J, "g": ca.vertcat(*g)}, opts)
         self._fg = ca.Function("fg", [x], [J, ca.vertcat(*g)])
 

@@ -90,7 +90,7 @@ def run_kind(kind: str, n: int, seed: int, band: float, first: int = 0, options=
         if planner is None:
             planner = Planner(structure, params, options)
         plan = planner.solve(params)
-        ref = casadi_peer.build(raw, expand=True).solve()
+        ref = casadi_peer.build(raw, expand=True, exact_bounds=True).solve()
         rel = abs(plan.objective - ref["objective"]) / max(1.0, abs(ref["objective"]))
         rows.append(dict(kind=kind, task=k, **{key: (round(v, 6) if isinstance(v, float) else v)
                                                for key, v in task.items()},
@@ -158,7 +158,7 @@ def check_disagreements(kind: str, rows: list[dict]) -> None:
         plan = planner.solve(params)               # the task again (from the row's rounded figures)
         if plan.status != "converged":
             continue
-        peer_word(r, plan, casadi_peer.build(raw, expand=True))
+        peer_word(r, plan, casadi_peer.build(raw, expand=True, exact_bounds=True))
         r["ours_again_objective"] = plan.objective
 
 
@@ -208,7 +208,7 @@ def ipopt_rows(kind: str, n: int, seed: int, band: float) -> list[dict]:
     rows = []
     for k in range(n):
         task = draw(kind, rng, band)
-        ref = casadi_peer.build(raw_task(kind, task), expand=True).solve()
+        ref = casadi_peer.build(raw_task(kind, task), expand=True, exact_bounds=True).solve()
         rows.append(dict(kind=kind, task=k, **task, ipopt_status=ref["status"], ipopt_objective=ref["objective"]))
     return rows
 
@@ -239,7 +239,7 @@ def confirm_sample(rows: list[dict]) -> None:
         planner = planners.setdefault(r["kind"], Planner(structure, params))
         plan = planner.solve(params)
         if needs_word({**r, "status": plan.status, "objective": plan.objective}):
-            peer_word(r, plan, casadi_peer.build(raw, expand=True))
+            peer_word(r, plan, casadi_peer.build(raw, expand=True, exact_bounds=True))
             r["ours_objective"] = plan.objective
 
 
