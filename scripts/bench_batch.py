@@ -1,7 +1,8 @@
 """Batched planning (one jitted, vmapped call) against the osqp planner in a process pool, in one run on one machine.
 
     python scripts/bench_batch.py [--n 1024] [--qp ipm] [--lanes L] [--set KEY=VALUE ...] [--pool P] [--mixed]
-                                  [--scaling 1024 4096 16384] [--grad] [--cpu K] [--rounds R] [--json FILE]
+                                  [--scaling 1024 4096 16384] [--grad] [--cpu K] [--members I ...] [--rounds R]
+                                  [--json FILE]
 
 Tasks: n `halt` tasks over ẏ₀ ∈ [--lo, --hi] (0.45–0.85 m/s) and, with --mixed, n tasks drawn across the
 envelope of docs (`scripts/envelope.py`: mass, speed, workspace, desired force, acceleration limit).
@@ -16,6 +17,8 @@ Checks every member: converged in both, relative objective difference, α differ
 --cpu K: the CPU checks over K halt tasks in this process: `jaxto sweep`'s CPU default (the osqp planner task
 after task, hot-started) and the batch (`Sweep`, 1 lane) against a plain loop of the osqp planner, and one
 jitted solve against the osqp planner's warm solve (medians over K tasks).
+--members I...: the batch over those members of the mixed set alone (e.g. infeasible ones beside feasible
+ones): each member's status and iterations, and the warm time.
 """
 from __future__ import annotations
 
@@ -156,6 +159,7 @@ def main(argv=None):
     ap.add_argument("--scaling", type=int, nargs="*", default=[])
     ap.add_argument("--grad", action="store_true")
     ap.add_argument("--cpu", type=int, default=0, metavar="K")
+    ap.add_argument("--members", type=int, nargs="*", default=[], metavar="I")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--json", default=None, metavar="FILE")
     a = ap.parse_args(argv)
@@ -213,6 +217,11 @@ def main(argv=None):
             out["grad_vs_solve"] = out["grad_batch_s"] / out["halt_batch_s"]
     if a.cpu:
         cpu_checks(out, structure, params, a)
+    if a.members:
+        tasks = mixed_tasks(structure, max(a.members) + 1)
+        arg = stack([tasks[i] for i in a.members])
+        sol, out["members_batch_s"] = timed(batch.lower(arg).compile(), arg, a.rounds)
+        out["members"] = [(i, s, int(k)) for i, s, k in zip(a.members, sol.status_names, np.asarray(sol.iterations))]
     if a.json:
         Path(a.json).write_text(json.dumps(out, indent=1))
     return 0
