@@ -262,8 +262,8 @@ class Peer:
 
     def evaluate(self, x):
         """(objective, largest violation of the constraints and bounds) of this transcription at x."""
-        f, g = (np.asarray(v, float).ravel() for v in self._fg(np.asarray(x, float)))
         x = np.asarray(x, float)
+        f, g = (np.asarray(v, float).ravel() for v in self._fg(x))
         viol = max(0.0, np.max(self.lbg - g, initial=0.0), np.max(g - self.ubg, initial=0.0),
                    np.max(self.lbx - x, initial=0.0), np.max(x - self.ubx, initial=0.0))
         return float(f[0]), float(viol)

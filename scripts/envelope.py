@@ -77,7 +77,6 @@ def raw_task(kind: str, task: dict) -> dict:
 def run_kind(kind: str, n: int, seed: int, band: float, first: int = 0, options=None, rows_to=None) -> list[dict]:
     """Rows of tasks first..n-1 of a kind's seeded sequence (the draws before first are made and skipped);
     rows_to: a file each row is appended to as a JSON line as soon as it is made."""
-    import casadi_peer  # the peer only here: draw and raw_task serve machines without CasADi
     rng = np.random.default_rng([seed, list(KINDS).index(kind)])
     planner = None
     rows = []
@@ -90,7 +89,7 @@ def run_kind(kind: str, n: int, seed: int, band: float, first: int = 0, options=
         if planner is None:
             planner = Planner(structure, params, options)
         plan = planner.solve(params)
-        ref = casadi_peer.build(raw, expand=True, exact_bounds=True).solve()
+        ref = exact_peer(raw).solve()
         rel = abs(plan.objective - ref["objective"]) / max(1.0, abs(ref["objective"]))
         rows.append(dict(kind=kind, task=k, **{key: (round(v, 6) if isinstance(v, float) else v)
                                                for key, v in task.items()},
@@ -112,6 +111,12 @@ def run_kind(kind: str, n: int, seed: int, band: float, first: int = 0, options=
     return rows
 
 
+def exact_peer(raw):
+    """The CasADi + IPOPT transcription of a task, IPOPT on the exact bounds (what the envelope compares against)."""
+    import casadi_peer  # the peer only here: draw and raw_task serve machines without CasADi
+    return casadi_peer.build(raw, expand=True, exact_bounds=True)
+
+
 def peer_start(plan, peer):
     """Our plan as the peer's variables (casadi_peer's order)."""
     import casadi_peer  # the peer only here: draw and raw_task serve machines without CasADi
@@ -120,18 +125,15 @@ def peer_start(plan, peer):
                              if peer.stages else np.zeros(0)])
 
 
-def ipopt_from(plan, peer) -> dict:
-    """IPOPT started from our plan: a check that the plan is a local optimum of the independent
-    transcription too."""
-    return peer.solve(x0=peer_start(plan, peer))
-
-
-def peer_word(r, plan, peer) -> None:
-    """The independent transcription's word on our plan: IPOPT started from it, and its own objective
-    and violation there (rows gain ipopt_from_ours_status/objective, peer_objective, peer_violation)."""
-    ref = ipopt_from(plan, peer)
+def peer_word(r, plan, raw) -> None:
+    """The independent transcription's word on our plan of the task `raw`: its own objective and
+    violation there, and IPOPT started from it (rows gain peer_objective, peer_violation,
+    ipopt_from_ours_status and ipopt_from_ours_objective)."""
+    peer = exact_peer(raw)
+    x0 = peer_start(plan, peer)
+    r["peer_objective"], r["peer_violation"] = peer.evaluate(x0)
+    ref = peer.solve(x0=x0)
     r["ipopt_from_ours_status"], r["ipopt_from_ours_objective"] = ref["status"], ref["objective"]
-    r["peer_objective"], r["peer_violation"] = peer.evaluate(peer_start(plan, peer))
 
 
 def needs_word(r) -> bool:
@@ -145,9 +147,8 @@ def needs_word(r) -> bool:
 
 
 def check_disagreements(kind: str, rows: list[dict]) -> None:
-    """For each task where ours converged and IPOPT did not agree (`needs_word`): ours again and IPOPT
-    from that plan (rows gain ours_again_objective, ipopt_from_ours_status and ipopt_from_ours_objective)."""
-    import casadi_peer  # the peer only here: draw and raw_task serve machines without CasADi
+    """For each task where ours converged and IPOPT did not agree (`needs_word`): ours again (from the
+    row's rounded figures) and the independent transcription's word on that plan (`peer_word`)."""
     planner = None
     for r in rows:
         if not needs_word(r):
@@ -156,10 +157,8 @@ def check_disagreements(kind: str, rows: list[dict]) -> None:
         structure, params = scenario.parse(raw)
         planner = planner or Planner(structure, params)
         plan = planner.solve(params)               # the task again (from the row's rounded figures)
-        if plan.status != "converged":
-            continue
-        peer_word(r, plan, casadi_peer.build(raw, expand=True, exact_bounds=True))
-        r["ours_again_objective"] = plan.objective
+        if plan.status == "converged":
+            peer_word(r, plan, raw)
 
 
 PEER_FEASIBLE = 1e-6       # our plan's largest violation of the independent transcription's constraints
@@ -203,12 +202,11 @@ def summary(rows: list[dict]) -> dict:
 
 def ipopt_rows(kind: str, n: int, seed: int, band: float) -> list[dict]:
     """The first n tasks of a kind's seeded sequence with IPOPT's outcome only (for --sample)."""
-    import casadi_peer  # the peer only here: draw and raw_task serve machines without CasADi
     rng = np.random.default_rng([seed, list(KINDS).index(kind)])
     rows = []
     for k in range(n):
         task = draw(kind, rng, band)
-        ref = casadi_peer.build(raw_task(kind, task), expand=True, exact_bounds=True).solve()
+        ref = exact_peer(raw_task(kind, task)).solve()
         rows.append(dict(kind=kind, task=k, **task, ipopt_status=ref["status"], ipopt_objective=ref["objective"]))
     return rows
 
@@ -229,9 +227,7 @@ def sample_rows(out: dict, per_kind: dict) -> list[dict]:
 
 def confirm_sample(rows: list[dict]) -> None:
     """Ours on each sample task (one planner per kind, in sequence) and, where IPOPT's outcome leaves it
-    unconfirmed (`needs_word`), IPOPT started from our plan: such rows gain ipopt_from_ours_status and
-    ipopt_from_ours_objective (IPOPT's word on our point)."""
-    import casadi_peer  # the peer only here: draw and raw_task serve machines without CasADi
+    unconfirmed (`needs_word`), the independent transcription's word on our plan (`peer_word`)."""
     planners = {}
     for r in rows:
         raw = raw_task(r["kind"], r)
@@ -239,8 +235,7 @@ def confirm_sample(rows: list[dict]) -> None:
         planner = planners.setdefault(r["kind"], Planner(structure, params))
         plan = planner.solve(params)
         if needs_word({**r, "status": plan.status, "objective": plan.objective}):
-            peer_word(r, plan, casadi_peer.build(raw, expand=True, exact_bounds=True))
-            r["ours_objective"] = plan.objective
+            peer_word(r, plan, raw)
 
 
 def main(argv=None):

@@ -95,32 +95,28 @@ class Planner:
         default = x0 is None
         hot = self.hot_start and default
         x0 = guess if default else x0
-        alone = []                                     # this task's own NLP, made where a retry needs it
+        alone = None                                   # this task's own NLP, made where a retry needs it
 
         def solve_from(start, hot_start=None, fresh=False):
             # fresh: as a planner built for this task alone (its own variable scaling, new OSQP set-ups)
             # rather than on the reference task's scaling and the last task's set-ups; the path of
             # a hard task depends on both
+            nonlocal alone
             if not fresh:
                 self._sqp = SQP(self.nlp, lo, hi, params, self.options, reuse=self._sqp)
                 return run(self._sqp, start, hot_start)
-            alone[:] = alone or [self.build.nlp(params)]
-            return run(SQP(alone[0], lo, hi, params, self.options), start)
+            alone = alone or self.build.nlp(params)
+            return run(SQP(alone, lo, hi, params, self.options), start)
 
         first = self._sqp is None                      # this planner's first solve: fresh set-ups, no hot start
         res = solve_from(x0, self._hot if hot else None)
         if res.status != "converged" and not first:
             # never lose a solve to the hot start, the reference's scaling or another task's set-ups
             # that a planner built for this task alone would converge
-            res2 = solve_from(x0, fresh=True)
-            if OUTCOME.index(res2.status) < OUTCOME.index(res.status):
-                res = res2
+            res = _more_conclusive(res, solve_from(x0, fresh=True))
         if default and res.status in SECOND_GUESS_ON:
-            # the rule's guess led the SQP astray: solve again from the coasting guess, IPOPT's default,
-            # keeping whichever outcome is the more conclusive
-            res2 = solve_from(self._coasting(params), fresh=True)
-            if OUTCOME.index(res2.status) < OUTCOME.index(res.status):
-                res = res2
+            # the rule's guess led the SQP astray: solve again from the coasting guess, IPOPT's default
+            res = _more_conclusive(res, solve_from(self._coasting(params), fresh=True))
         if hot and res.status == "converged" and res.hot_start is not None:
             self._hot = res.hot_start
         plan = self.to_plan(res, params)
@@ -135,6 +131,11 @@ class Planner:
 
     def to_plan(self, res, params) -> Plan:
         return to_plan(self.structure, self.tr, res, params)
+
+
+def _more_conclusive(res, res2):
+    """Of two results of one task, the one whose outcome is the more conclusive (the first on a tie)."""
+    return res2 if OUTCOME.index(res2.status) < OUTCOME.index(res.status) else res
 
 
 def plan(source, options=None) -> Plan:

@@ -58,7 +58,7 @@ class Sweep:
         self.devices = sharding.names(self.mesh)
         if lanes is None:
             lanes = (1 if self.mesh.devices.flat[0].platform == "cpu"
-                     else GPU_LANES[planner.options.get("qp", "admm")])
+                     else GPU_LANES[planner.sqp.o["qp"]])
         self.lanes = lanes
         one = lambda v: planner.solve(scenario.set_path(params, key, v))   # noqa: E731
         batched = (jax.vmap(one) if not lanes else
