@@ -30,8 +30,14 @@ from typing import NamedTuple
 import numpy as np
 
 CONTACT_FORCE = 0.1   # N: a measured normal force above this counts as contact (latches the stage gains)
-GUARD_DELAY, GUARD = 0.3, 0.05    # s, m/s²: a "touch" coast this long slows on by GUARD more than the planned object,
-                                  # so that an object the tip had outrun (a speed estimated high) still catches it
+GUARD_DELAY, GUARD = 0.5, 0.05    # s, m/s²: a "touch" coast this long slows on by GUARD more than the planned object,
+                                  # so that an object the tip had outrun (a speed estimated high) still catches it; twice
+                                  # the longest coast the experiment plans for (a 1 mm margin closed at 4 mm/s), so that the
+                                  # guard does not speed up the touch of an object that comes as planned
+FORCE_RAMP = 0.02  # s: in the "touch" playback the contact stage's planned force fades in over this long from the latch
+                   # (a touch later than planned meets a plan whose force has already risen: as a step, its contact
+                   # force overshot it 2.4x; the ramp withholds ½ n·f FORCE_RAMP of impulse, 0.6 % of a 20 kg object's
+                   # at 0.88 m/s)
 SENSING_PERIOD = 0.01  # s: the object's position is measured at 100 Hz (the paper's sensing rate)
 PLAYBACKS = ("time", "trigger", "progress", "touch")
 
@@ -88,17 +94,24 @@ def coasting(xp, ref: Reference, clock: Clock, t, timestep):
     return ~clock.latched & (ref.contact_time > 0) & (t > contact_row(xp, ref, timestep) * timestep)
 
 
+def force_ramp(xp, clock: Clock, t):
+    """() the share of the planned force the "touch" playback applies at t: 0 to 1 over FORCE_RAMP from the latch."""
+    return xp.where(clock.latched, xp.clip((t - clock.t0) / FORCE_RAMP, 0.0, 1.0), 1.0)
+
+
 def row_at(xp, ref: Reference, clock: Clock, t, timestep, coast=False) -> Reference:
     """The reference row at the clock's plan time (linear between rows), scaled for its rate (rate 1: unscaled).
 
     coast (the "touch" playback): while `coasting`, the tip's row goes on from the plan's contact row
-    with the planned object's acceleration `ref.coast`, no planned force."""
+    with the planned object's acceleration `ref.coast`, no planned force; once latched, the planned force
+    fades in over FORCE_RAMP."""
     at = sampler(xp, clock, t, timestep, ref.fn.shape[0])
     s = clock.rate
     row = ref._replace(c=at(ref.c) + clock.offset, cd=at(ref.cd) * s, cdd=at(ref.cdd) * s**2, fn=at(ref.fn) * s**2,
                        stiffness=at(ref.stiffness) * s**2, damping=at(ref.damping) * s)
     if not coast:
         return row
+    row = row._replace(fn=row.fn * force_ramp(xp, clock, t))
     late = coasting(xp, ref, clock, t, timestep)
     i = contact_row(xp, ref, timestep)
     tau = xp.maximum(t - i * timestep, 0.0)

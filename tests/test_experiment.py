@@ -118,9 +118,11 @@ def test_bad_options_name_the_flag(kw, flag):
         experiment.check(**kw)
 
 
-def test_the_verb_exits_2_on_bad_input():
-    r = _cli("halt", "--spread", "0.2", "--replan", "0")
-    assert r.returncode == 2 and "--replan" in r.stderr and "Traceback" not in r.stderr
+@pytest.mark.parametrize("args, flag", [(("--spread", "0.2", "--replan", "0"), "--replan"),
+                                        (("--calibration", "-1"), "--calibration")])
+def test_the_verb_exits_2_on_bad_input(args, flag):
+    r = _cli("halt", *args)
+    assert r.returncode == 2 and flag in r.stderr and "Traceback" not in r.stderr
 
 
 def test_a_replan_starts_from_the_moving_end_effector(halt):

@@ -6,9 +6,8 @@ import pytest
 from jaxto.studies import experiment
 from sims import controller, stream
 
-# the measured peak (MuJoCo's contact force at every step) against the planned peak: the point within 25 %; the arm
-# does not reach that at 0.66 m/s (2.4x: its first touch at 9.3 mm/s, docs/known-issues.md), and is held where it stands
-BOUND = {"point": 1.25, "arm": 2.5}
+# the measured peak (MuJoCo's contact force at every step) against the planned peak: within 25 % on both robots
+BOUND = {"point": 1.25, "arm": 1.25}
 PARTS = ("estimate_speed", "plan_speed", "streaming_speed", "tracking_speed")
 
 
@@ -49,7 +48,7 @@ def test_the_touch_playback_coasts_from_the_contact_row_until_contact_is_measure
     i = 100                                                 # the contact row: 0.05 s
     before = controller.row_at(np, ref, clock, 0.04, dt, coast=True)
     np.testing.assert_allclose(before.c, ref.c[80], atol=1e-7)     # the plan's own rows until then
-    for tau in (0.01, 0.1, 0.34):            # the last past the guard's delay: slowing by GUARD more
+    for tau in (0.01, 0.1, 0.54):            # the last past the guard's delay: slowing by GUARD more
         g = max(tau - controller.GUARD_DELAY, 0.0)
         a = -0.05 - controller.GUARD * (g > 0)
         row = controller.row_at(np, ref, clock, i * dt + tau, dt, coast=True)
@@ -67,6 +66,9 @@ def test_the_touch_playback_coasts_from_the_contact_row_until_contact_is_measure
     for c, t in ((late, 0.1), (early, 0.03)):
         row = controller.row_at(np, ref, c, t, dt, coast=True)
         np.testing.assert_allclose(row.c, [0.0, 0.07 if c is late else 0.01, 0.0], atol=1e-6)   # from where the tip is
+        for share in (0.0, 0.5, 1.0, 2.0):         # the planned force fades in over FORCE_RAMP from the latch
+            row = controller.row_at(np, ref, c, t + share * controller.FORCE_RAMP, dt, coast=True)
+            assert row.fn == pytest.approx(5.0 * min(share, 1.0), abs=1e-6)
 
 
 def test_the_arm_run_is_replayed_from_the_joint_angles_it_recorded(closed_loop, tmp_path):

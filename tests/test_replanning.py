@@ -30,8 +30,8 @@ def _task(params, state, planner, margin, closing, acceleration=1.0):
     old = pipeline.CONTACT_MARGIN, pipeline.CLOSING_SPEED
     pipeline.CONTACT_MARGIN, pipeline.CLOSING_SPEED = margin, closing
     try:
-        lead = planner.solve(pipeline.closed_loop_task(params, *state, 0.0, acceleration)).contact_start
-        return pipeline.closed_loop_task(params, *state, lead, acceleration)
+        lead = planner.solve(pipeline.closed_loop_task(params, *state, 0.0, margin, acceleration=acceleration)).contact_start
+        return pipeline.closed_loop_task(params, *state, lead, margin, acceleration=acceleration)
     finally:
         pipeline.CONTACT_MARGIN, pipeline.CLOSING_SPEED = old
 

@@ -1,7 +1,7 @@
 """`jaxto experiment FILE_OR_NAME [--speed V...] [--noise SIGMA] [--replan HZ] [--robot point|arm] [--engine mjx|c] [--json] [--out DIR]`.
 
 The paper's robot experiment in simulation: the object is tracked at 100 Hz (noise σ), its motion
-fitted with rolling friction, the plan computed (osqp Planner, warm) for its predicted state and
+fitted with rolling friction (its prior from a calibration throw), the plan computed (osqp Planner, warm) for its predicted state and
 streamed at 200 Hz, re-planned at 20 Hz during the approach by default (``--replan 0``: the
 paper's open loop), against the compliance-only baseline (K = 10 N/m) on the same run. One JSON
 line per speed. `--spread S...` instead compares open loop and re-planning in batched rollouts
@@ -35,6 +35,9 @@ def add_arguments(p):
                         "(the 7-joint LWR of sims.arm, through IK and its Cartesian impedance controller; C engine)")
     p.add_argument("--engine", choices=("mjx", "c"),
                    help="MJX (default for point runs) or MuJoCo's C engine (default for --spread and for the arm)")
+    p.add_argument("--calibration", type=float, metavar="SECONDS",
+                   help="a calibration throw this long before each run fits μ_r, the prior of every run's fit "
+                        "(default 2; 0: none, μ_r fitted from each tracking window alone)")
     p.add_argument("--seed", type=int, default=0, help="seed of the tracking noise")
     p.add_argument("--duration", type=float, default=3.0, metavar="SECONDS", help="simulated time per run")
     p.add_argument("--spread", type=float, nargs="+", metavar="S",
@@ -45,7 +48,7 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from jaxto.studies import criteria, experiment
+    from jaxto.studies import calibration, criteria, experiment
     from jaxto.studies.experiment_report import write_runs, write_study
     from jaxto.studies.experiment_study import compare
     from sims.estimation import NOISE
@@ -53,6 +56,7 @@ def run(args) -> int:
     args.speed = args.speed or list(experiment.PAPER_SPEEDS)
     args.noise = NOISE if args.noise is None else args.noise
     args.friction = experiment.FRICTION if args.friction is None else args.friction
+    args.calibration = calibration.DURATION if args.calibration is None else args.calibration
     if args.out and os.path.exists(args.out) and not os.path.isdir(args.out):
         raise ScenarioError(f"--out {args.out}: exists and is not a folder")
     experiment.check(robot=args.robot, engine=args.engine)
@@ -60,6 +64,8 @@ def run(args) -> int:
     experiment.check(args.speed, args.noise, args.replan, args.friction, args.robot, engine)
     if not args.duration > 0:
         raise ScenarioError(f"--duration: must be positive (got {args.duration})")
+    if not (args.calibration >= 0 and args.calibration < float("inf")):
+        raise ScenarioError(f"--calibration: a non-negative number of seconds (got {args.calibration})")
     if args.spread is not None:
         if not args.replan > 0:
             raise ScenarioError("--spread: needs --replan HZ (the closed loop to compare with)")
@@ -67,7 +73,8 @@ def run(args) -> int:
             criteria.epsilons(args.samples, s)
     t0 = time.perf_counter()
     log = lambda msg: print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)  # noqa: E731
-    ex = experiment.Experiment(args.scenario, args.robot, engine, args.friction, args.duration, log)
+    ex = experiment.Experiment(args.scenario, args.robot, engine, args.friction, args.duration, log,
+                               calibration=args.calibration)
     if args.spread is not None:
         summaries, rows = [], []
         for s in args.spread:

@@ -21,7 +21,7 @@ import numpy as np
 
 import sims.engines
 from jaxto.problem import scenario
-from jaxto.studies import first_touch, scenes
+from jaxto.studies import calibration, first_touch, scenes
 from jaxto.studies.pipeline import LATCH, PLAYBACK, Member, Pipeline, Planning
 from sims import estimation, metrics
 
@@ -63,8 +63,10 @@ class Experiment:
     """The pipeline of one scenario, robot and engine; planner and estimator compiled (warm) at construction."""
 
     def __init__(self, source="halt", robot="point", engine=None, friction=FRICTION, duration=DURATION,
-                 log=lambda m: None, planner=None):
-        """planner: an osqp Planner of the scenario's structure to share (jaxto.studies.pipeline.Planning)."""
+                 log=lambda m: None, planner=None, calibration=calibration.DURATION):
+        """planner: an osqp Planner of the scenario's structure to share (jaxto.studies.pipeline.Planning);
+        calibration: seconds of the calibration throw before each run (jaxto.studies.calibration; 0: none,
+        μ_r fitted from each tracking window alone)."""
         check(friction=friction, robot=robot)
         if engine is None:
             engine = default_engine(robot)
@@ -74,7 +76,7 @@ class Experiment:
         self.scene = scenes.scene(self.params, robot, rolling_friction=float(friction))
         self.planning = Planning(self.structure, self.params, planner=planner)
         self.pipelines = {}
-        self.duration = duration
+        self.duration, self.calibration = duration, calibration
         self.warm_up()
 
     def warm_up(self, batch=1):
@@ -91,6 +93,10 @@ class Experiment:
             self.pipelines[engine] = Pipeline(self.planning, self.params, self.scene, engine, self.duration)
         return self.pipelines[engine]
 
+    def prior(self, speed, noise=estimation.NOISE, seed=0, engine=None):
+        """The Prior on μ_r from the calibration throw at `speed` (None: no calibration)."""
+        return calibration.throw(self.pipeline(engine), speed, noise, seed, self.calibration)
+
     def evaluate(self, out):
         """sims metrics of every member of an Outcome."""
         n = -self.pipeline().u
@@ -99,8 +105,9 @@ class Experiment:
     def run(self, speed, noise=estimation.NOISE, replan=0.0, seed=0) -> tuple[dict, dict]:
         """(the JSON summary, the curves) of one run: the impact-aware pipeline and the compliance baseline."""
         check([speed], noise, replan)
+        prior = self.prior(speed, noise, seed)
         out = self.pipeline().run([Member("aware", 0.0, replan > 0), Member("compliance")], speed, noise, replan, seed,
-                                  self.log)
+                                  self.log, prior=prior)
         m = self.evaluate(out)
         est, plans = out.estimates[0], out.plans[0]
         t_plan, first = plans[0]
@@ -113,6 +120,7 @@ class Experiment:
                    "contact_lost": bool(m["contact_lost"][0]), "halted": bool(m["halted"][0]),
                    "baseline_halted": bool(m["halted"][1]), "planned_peak_force": plans[-1][1].peak_force,
                    "plan_status": first.status, "estimated_friction": est.friction, "noise": float(noise),
+                   "friction_prior": None if prior is None else {"friction": prior.friction, "sd": prior.sd},
                    "replan_hz": float(replan), "plans": len(plans),
                    "replan_latency_ms": [1e3 * (a + b) for a, b, _ in out.latency[1:]],
                    "diverged": bool(m["diverged"][0]), "engine": self.engine, "robot": self.robot,

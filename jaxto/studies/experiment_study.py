@@ -2,7 +2,7 @@
 
 For each ε on a grid over ±S, two members run the experiment pipeline in one batch: the open-loop
 plan (planned once for ẏ_fit / (1 + ε), played on its own clock) and a member that plans for the
-same estimate and re-plans at HZ during the approach (its plans made for jaxto.studies.pipeline's phantom
+same estimate and re-plans at HZ during the approach, every fit with the calibration throw's prior on μ_r (its plans made for jaxto.studies.pipeline's phantom
 object, within its acceleration reserve). Success is jaxto.studies.criteria's, against the planned peak of
 the plan in force at contact; `within_bound_rate` is the share halted, contact kept, with the peak within
 BOUND × that planned peak. Per member the first touch (jaxto.studies.first_touch): its closing speed and
@@ -25,7 +25,8 @@ def compare(experiment, speed, spread, samples, replan, noise=estimation.NOISE, 
     """(summary, rows) at one spread: success rates and peak forces of open loop and re-planning."""
     eps = epsilons(samples, spread)
     members = [Member("aware", float(e), False) for e in eps] + [Member("aware", float(e), True) for e in eps]
-    out = experiment.pipeline(engine).run(members, speed, noise, replan, seed, log, bar=True)
+    prior = experiment.prior(speed, noise, seed, engine)
+    out = experiment.pipeline(engine).run(members, speed, noise, replan, seed, log, bar=True, prior=prior)
     m = experiment.evaluate(out)
     planned = np.array([p[-1][1].peak_force if p else np.nan for p in out.plans])
     success = outcome(m, FORCE_FACTOR * planned)["success"]
@@ -34,7 +35,8 @@ def compare(experiment, speed, spread, samples, replan, noise=estimation.NOISE, 
     touches = [first_touch.breakdown(out, b, pipe.u, pipe.scene.timestep, PLAYBACK, LATCH) for b in range(len(members))]
     n = len(eps)
     summary = {"speed": float(speed), "spread": float(spread), "samples": int(samples), "replan_hz": float(replan),
-               "noise": float(noise), "engine": engine}
+               "noise": float(noise), "engine": engine,
+               "friction_prior": None if prior is None else {"friction": prior.friction, "sd": prior.sd}}
     rows = {"epsilon": eps}
     for name, sl in (("open_loop", slice(0, n)), ("replan", slice(n, 2 * n))):
         touch = [t for t in touches[sl] if t is not None]

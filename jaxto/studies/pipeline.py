@@ -69,8 +69,11 @@ WORKSPACE_RESERVE = 5e-3  # m: the far end of the workspace along the motion is 
                           # tasks: its object arrives late and faster than the phantom, and pushed the tip up to 11 mm
                           # beyond the planned halt (1 mm beyond the 1 cm tolerance of `halted`)
 CONTACT_MARGIN = 1e-3     # m and m/s: a re-planning member plans for a phantom of the object, CLOSING_SPEED slower and
-CLOSING_SPEED = 0.004     # so far ahead that at the planned contact the real object is CONTACT_MARGIN behind the tip,
-                          # closing at CLOSING_SPEED (`closed_loop_task`)
+CLOSING_SPEED = 0.004     # so far ahead that at the planned contact the real object is a margin behind the tip,
+                          # closing at CLOSING_SPEED (`closed_loop_task`); the margin is MARGIN_Z standard deviations
+MARGIN_Z = 2.0            # of the fit's position at the expected contact (sims.estimation.motion_sd), within
+MIN_MARGIN = 3e-4         # [MIN_MARGIN, CONTACT_MARGIN]: the object must not come early, and the later it comes the
+                          # longer the tip coasts
 PLAYBACK = "touch"        # sims.controller: the contact stage starts on the measured first touch, the tip coasting till then
 LATCH = "force"           # contact latched on the contact force at every physics step (not a 100 Hz sensor)
 SHORTFALL = 0.03          # the phantom is this much lighter: the planned impulse falls short of the object's momentum
@@ -159,12 +162,12 @@ def task(params, y, yd, c, cd, friction):
     return params
 
 
-def closed_loop_task(params, y, yd, c, cd, friction, lead_time, acceleration=RESERVE):
+def closed_loop_task(params, y, yd, c, cd, friction, lead_time, margin=CONTACT_MARGIN, acceleration=RESERVE):
     """The task of a member that re-plans: `task` for a phantom of the object, within `acceleration` ×
     the scenario's acceleration limit and WORKSPACE_RESERVE short of the workspace's far end, with
     ΔT ≥ MIN_STEP.
 
-    The phantom is CLOSING_SPEED slower than the object and CONTACT_MARGIN + CLOSING_SPEED ·
+    The phantom is CLOSING_SPEED slower than the object and margin + CLOSING_SPEED ·
     lead_time ahead of it (lead_time: the expected time to contact), so that the real object meets
     the tip after the planned contact, closing at about CLOSING_SPEED. Why: the planned approach
     ends with the tip turning at up to a_max to match the object's speed at the contact instant, so
@@ -180,7 +183,7 @@ def closed_loop_task(params, y, yd, c, cd, friction, lead_time, acceleration=RES
     yd = np.asarray(yd, np.float64)
     speed = float(np.linalg.norm(yd))
     u = yd / max(speed, MIN_SPEED)
-    y = np.asarray(y, np.float64) + (CONTACT_MARGIN + CLOSING_SPEED * lead_time) * u
+    y = np.asarray(y, np.float64) + (margin + CLOSING_SPEED * lead_time) * u
     params = task(params, y, yd - min(CLOSING_SPEED, speed / 2) * u, c, cd, friction)
     rob, dt = params["robot"], params["timing"]["dt"]
     for key, v in (("object.mass", (1.0 - SHORTFALL) * float(params["object"]["mass"])),
@@ -238,8 +241,9 @@ class Pipeline:
         return self.scene.initial_state(y0, speed * self.u, self.c0, -self.u)
 
     def run(self, members, speed, noise=estimation.NOISE, replan_hz=0.0, seed=0, log=lambda m: None,
-            bar=False) -> Outcome:
-        """Roll out the members; bar: a tqdm progress bar over the simulated time."""
+            bar=False, prior=None) -> Outcome:
+        """Roll out the members; bar: a tqdm progress bar over the simulated time; prior: a
+        sims.estimation.Prior on μ_r for every fit (jaxto.studies.calibration; None: none)."""
         self.planning.restart()
         sc, dt, seg, T = self.scene, self.scene.timestep, self.segment, self.steps
         B, n, mass = len(members), -self.u, sc.object_mass
@@ -268,7 +272,7 @@ class Pipeline:
             state, fitted = {}, {}           # member -> the task's arguments but `acceleration`; its Estimate
             for b in who:
                 t0 = time.perf_counter()
-                est = fitted[b] = estimation.fit(*samples[b])
+                est = fitted[b] = estimation.fit(*samples[b], prior, noise)
                 fit_s += time.perf_counter() - t0
                 y, yd = (a[0] for a in estimation.predict(est, t_switch))
                 if first:
@@ -278,9 +282,11 @@ class Pipeline:
                     continue
                 c, cd = (np.asarray(refs[b].c[k_switch], np.float64), np.asarray(refs[b].cd[k_switch], np.float64))
                 state[b] = (y, yd, c, cd, est.friction)
-                if b in closed:              # the expected time to contact
-                    state[b] += (contact_at[b] - t_switch if plans[b]
-                                 else self.planning.guess_contact_time(task(self.params, *state[b])),)
+                if b in closed:              # the expected time to contact, and the margin for the fit's error then
+                    lead = (contact_at[b] - t_switch if plans[b]
+                            else self.planning.guess_contact_time(task(self.params, *state[b])))
+                    sd = estimation.motion_sd(est, t_switch + lead)[0]
+                    state[b] += (lead, float(np.clip(MARGIN_Z * sd, MIN_MARGIN, CONTACT_MARGIN)))
             if not state:
                 return
 
