@@ -232,7 +232,9 @@ def confirm_sample(rows: list[dict]) -> None:
     for r in rows:
         raw = raw_task(r["kind"], r)
         structure, params = scenario.parse(raw)
-        planner = planners.setdefault(r["kind"], Planner(structure, params))
+        if r["kind"] not in planners:
+            planners[r["kind"]] = Planner(structure, params)
+        planner = planners[r["kind"]]
         plan = planner.solve(params)
         if needs_word({**r, "status": plan.status, "objective": plan.objective}):
             peer_word(r, plan, raw)

@@ -94,9 +94,11 @@ def coasting(xp, ref: Reference, clock: Clock, t, timestep):
     return ~clock.latched & (ref.contact_time > 0) & (t > contact_row(xp, ref, timestep) * timestep)
 
 
-def force_ramp(xp, clock: Clock, t):
-    """() the share of the planned force the "touch" playback applies at t: 0 to 1 over FORCE_RAMP from the latch."""
-    return xp.where(clock.latched, xp.clip((t - clock.t0) / FORCE_RAMP, 0.0, 1.0), 1.0)
+def touch_force(xp, ref: Reference, clock: Clock, t, timestep, fn):
+    """The planned force fn the "touch" playback applies at t: none while `coasting`, then faded in from 0 over
+    FORCE_RAMP from the latch."""
+    ramp = xp.where(clock.latched, xp.clip((t - clock.t0) / FORCE_RAMP, 0.0, 1.0), 1.0)
+    return xp.where(coasting(xp, ref, clock, t, timestep), 0.0, fn) * ramp
 
 
 def row_at(xp, ref: Reference, clock: Clock, t, timestep, coast=False) -> Reference:
@@ -111,7 +113,7 @@ def row_at(xp, ref: Reference, clock: Clock, t, timestep, coast=False) -> Refere
                        stiffness=at(ref.stiffness) * s**2, damping=at(ref.damping) * s)
     if not coast:
         return row
-    row = row._replace(fn=row.fn * force_ramp(xp, clock, t))
+    row = row._replace(fn=touch_force(xp, ref, clock, t, timestep, row.fn))
     late = coasting(xp, ref, clock, t, timestep)
     i = contact_row(xp, ref, timestep)
     tau = xp.maximum(t - i * timestep, 0.0)
@@ -121,7 +123,7 @@ def row_at(xp, ref: Reference, clock: Clock, t, timestep, coast=False) -> Refere
     cd = ref.cd[i] + ref.coast * tau + guard * g
     cdd = ref.coast + guard * (g > 0)
     return row._replace(c=xp.where(late, c, row.c), cd=xp.where(late, cd, row.cd),
-                        cdd=xp.where(late, cdd + 0.0 * row.cdd, row.cdd), fn=xp.where(late, 0.0, row.fn))
+                        cdd=xp.where(late, cdd + 0.0 * row.cdd, row.cdd))
 
 
 def sense(xp, playback, ref: Reference, clock: Clock, k, timestep, progress) -> Clock:

@@ -61,11 +61,9 @@ def run(args) -> int:
         raise ScenarioError(f"--out {args.out}: exists and is not a folder")
     experiment.check(robot=args.robot, engine=args.engine)
     engine = args.engine or ("c" if args.spread is not None else experiment.default_engine(args.robot))
-    experiment.check(args.speed, args.noise, args.replan, args.friction, args.robot, engine)
+    experiment.check(args.speed, args.noise, args.replan, args.friction, args.robot, engine, args.calibration)
     if not args.duration > 0:
         raise ScenarioError(f"--duration: must be positive (got {args.duration})")
-    if not (args.calibration >= 0 and args.calibration < float("inf")):
-        raise ScenarioError(f"--calibration: a non-negative number of seconds (got {args.calibration})")
     if args.spread is not None:
         if not args.replan > 0:
             raise ScenarioError("--spread: needs --replan HZ (the closed loop to compare with)")

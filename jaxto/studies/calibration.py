@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 import sims.engines
-from jaxto.studies.pipeline import BUDGET, WINDOW, Pipeline
+from jaxto.studies.pipeline import Pipeline
 from sims import estimation, stream
 
 DURATION = 2.0     # s of the calibration throw (0: none)
@@ -28,15 +28,10 @@ def throw(pipe: Pipeline, speed, noise=estimation.NOISE, seed=0, duration=DURATI
         return None
     sc, dt, seg = pipe.scene, pipe.scene.timestep, pipe.segment
     steps = int(np.ceil(duration / dt / seg)) * seg
-    y0 = np.asarray(pipe.params["initial"]["position"]) - speed * (WINDOW + BUDGET) * pipe.u
-    q0, v0 = sc.initial_state(y0, -speed * pipe.u, pipe.c0, -pipe.u)
+    q0, v0 = sc.initial_state(pipe.entry(speed), -speed * pipe.u, pipe.c0, -pipe.u)
     stepper = sims.engines.stepper(sc, pipe.engine, q0[None], v0[None], seg)
-    hold = stream.hold(pipe.c0, -pipe.u, sc.object_mass, dt, steps, ee_mass=sc.ee_mass)
-    ref = sc.adapt(hold)
-    rng = np.random.default_rng([seed, 1 << 20])
-    times, positions = [], []
-    for k in range(seg, steps + 1, seg):
-        part = stepper.advance([ref], seg)
-        times.append(k * dt)
-        positions.append(part.y[0, -1] + noise * rng.standard_normal(sc.dim))
-    return estimation.calibrate(np.asarray(times), np.asarray(positions), noise)
+    hold = sc.adapt(stream.hold(pipe.c0, -pipe.u, sc.object_mass, dt, steps, ee_mass=sc.ee_mass))
+    trace = stepper.advance([hold], steps)
+    times, positions = estimation.track((np.arange(steps) + 1) * dt, trace.y[0], noise,
+                                        np.random.default_rng([seed, 1 << 20]))
+    return estimation.calibrate(times, positions, noise)

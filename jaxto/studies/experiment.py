@@ -35,7 +35,7 @@ def default_engine(robot):
     return sims.engines.default_engine(scenes.scene_class(robot))
 
 
-def check(speeds=(), noise=0.0, replan=0.0, friction=0.0, robot="point", engine=None):
+def check(speeds=(), noise=0.0, replan=0.0, friction=0.0, robot="point", engine=None, calibration=0.0):
     """Bad options as ScenarioError naming the flag (exit code 2), before anything is planned.
 
     engine None: the robot's default (not checked)."""
@@ -49,6 +49,8 @@ def check(speeds=(), noise=0.0, replan=0.0, friction=0.0, robot="point", engine=
                                      f"{estimation.SENSING_RATE:g} (got {replan})")
     if not (np.isfinite(friction) and friction >= 0):
         raise scenario.ScenarioError(f"--friction: must not be negative (got {friction})")
+    if not (np.isfinite(calibration) and calibration >= 0):
+        raise scenario.ScenarioError(f"--calibration: a non-negative number of seconds (got {calibration})")
     kind = scenes.scene_class(robot)
     if engine is None:
         return
@@ -67,7 +69,7 @@ class Experiment:
         """planner: an osqp Planner of the scenario's structure to share (jaxto.studies.pipeline.Planning);
         calibration: seconds of the calibration throw before each run (jaxto.studies.calibration; 0: none,
         μ_r fitted from each tracking window alone)."""
-        check(friction=friction, robot=robot)
+        check(friction=friction, robot=robot, calibration=calibration)
         if engine is None:
             engine = default_engine(robot)
         check(robot=robot, engine=engine)
@@ -120,7 +122,7 @@ class Experiment:
                    "contact_lost": bool(m["contact_lost"][0]), "halted": bool(m["halted"][0]),
                    "baseline_halted": bool(m["halted"][1]), "planned_peak_force": plans[-1][1].peak_force,
                    "plan_status": first.status, "estimated_friction": est.friction, "noise": float(noise),
-                   "friction_prior": None if prior is None else {"friction": prior.friction, "sd": prior.sd},
+                   "friction_prior": prior and prior._asdict(),
                    "replan_hz": float(replan), "plans": len(plans),
                    "replan_latency_ms": [1e3 * (a + b) for a, b, _ in out.latency[1:]],
                    "diverged": bool(m["diverged"][0]), "engine": self.engine, "robot": self.robot,

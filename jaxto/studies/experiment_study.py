@@ -36,7 +36,7 @@ def compare(experiment, speed, spread, samples, replan, noise=estimation.NOISE, 
     n = len(eps)
     summary = {"speed": float(speed), "spread": float(spread), "samples": int(samples), "replan_hz": float(replan),
                "noise": float(noise), "engine": engine,
-               "friction_prior": None if prior is None else {"friction": prior.friction, "sd": prior.sd}}
+               "friction_prior": prior and prior._asdict()}
     rows = {"epsilon": eps}
     for name, sl in (("open_loop", slice(0, n)), ("replan", slice(n, 2 * n))):
         touch = [t for t in touches[sl] if t is not None]

@@ -235,10 +235,13 @@ class Pipeline:
         self.u = v / np.linalg.norm(v)               # direction of motion (−n)
         self.c0 = np.asarray(params["initial"]["ee_position"])
 
+    def entry(self, speed):
+        """(ν,) where the object enters the window, to reach the scenario's position at t_plan at `speed`."""
+        return np.asarray(self.params["initial"]["position"]) - speed * (WINDOW + BUDGET) * self.u
+
     def start_state(self, speed):
-        """(qpos, qvel): the object entering the window, placed to reach the scenario's position at t_plan."""
-        y0 = np.asarray(self.params["initial"]["position"]) - speed * (WINDOW + BUDGET) * self.u
-        return self.scene.initial_state(y0, speed * self.u, self.c0, -self.u)
+        """(qpos, qvel): the object entering the window (`entry`), the tip at rest at its start."""
+        return self.scene.initial_state(self.entry(speed), speed * self.u, self.c0, -self.u)
 
     def run(self, members, speed, noise=estimation.NOISE, replan_hz=0.0, seed=0, log=lambda m: None,
             bar=False, prior=None) -> Outcome:

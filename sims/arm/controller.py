@@ -93,7 +93,7 @@ def row_at(xp, ref: ArmReference, clock, t, timestep, hold=None, coast=False, ah
     fn = sum(controller.sampler(xp, clock, t + (i + 0.5) * timestep, timestep, ref.fn.shape[0])(ref.fn)
              for i in range(sub)) / sub
     if coast:
-        fn = xp.where(controller.coasting(xp, ref, clock, t, timestep), 0.0, fn) * controller.force_ramp(xp, clock, t)
+        fn = controller.touch_force(xp, ref, clock, t, timestep, fn)
     if not ahead:
         return row._replace(fn=fn * s**2, q=at(ref.q), qd=at(ref.qd) * s, qdd=at(ref.qdd) * s**2)
     qdd = (controller.sampler(xp, clock, t + hold, timestep, ref.fn.shape[0])(ref.qd) - at(ref.qd)) * s / hold

@@ -14,6 +14,8 @@ b's 100 Hz sensor readings as (time, n·f on the object).
 """
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -102,6 +104,43 @@ class ArmCStepper:
         return np.concatenate(self.recorded, axis=1) if self.recorded else np.zeros((len(self.data), 0, self.m.nq))
 
 
+@functools.lru_cache(maxsize=8)
+def _segment(scene, segment, playback, latch):
+    """(the jitted, vmapped scan over a segment's control ticks, the initial MJX data) of a scene, playback and
+    latch: built once per process, so that every ArmMjxStepper of them shares its compilations (one per batch
+    shape)."""
+    per, _ = ticks(scene.timestep)
+    m = engines.model(scene)
+    site, r, dt, count = m.site("ft").id, scene.tip_radius, scene.timestep, segment // per
+    with jax.enable_x64(False):
+        mx = f32(mjx.put_model(m))
+        d0 = f32(mjx.make_data(mx))
+
+    def one(d, clock, y_start, ref, j0):
+        n = ref.normal
+
+        def control_tick(carry, j):
+            d, clock = carry
+            d, clock, fs, read = mjx_engine.tick(mx, m, scene, playback, ref, d, clock, j, y_start, latch == "sensor")
+
+            def physics(carry, i):
+                d, clock = carry
+                d = mjx.step(mx, mjx_engine.with_friction(scene, d))
+                after = mjx.kinematics(mx, d)
+                c, fn = after.site_xpos[site] + r * n, mjx_normal_force(d, n)
+                if latch == "force":
+                    clock = f32(controller.latch(jnp, playback, ref, clock, ((j * per) + i + 1) * dt, c, fn, dt))
+                return (d, clock), (d.qpos[:NQ_OBJECT], d.qvel[:NQ_OBJECT], c, fn)
+
+            (d, clock), rows = jax.lax.scan(physics, (d, clock), jnp.arange(per))
+            return (d, clock), (rows, fs, read)
+
+        (d, clock), (rows, fs, read) = jax.lax.scan(control_tick, (d, clock), j0 + jnp.arange(count))
+        return d, clock, tuple(a.reshape(-1, *a.shape[2:]) for a in rows), fs, read
+
+    return jax.jit(jax.vmap(one, in_axes=(0, 0, 0, 0, None))), d0
+
+
 class ArmMjxStepper:
     """The same in MJX: one jitted scan over a segment's control ticks (a fixed length), called repeatedly."""
 
@@ -113,42 +152,15 @@ class ArmMjxStepper:
         if segment % per:
             raise ValueError(f"segment ({segment} steps) must be a multiple of the control tick ({per} steps)")
         self.scene, self.segment, self.k = scene, int(segment), 0
-        m = engines.model(scene)
-        site, r, dt, count = m.site("ft").id, scene.tip_radius, scene.timestep, segment // per
+        self._seg, d0 = _segment(scene, self.segment, playback, latch)
         with jax.enable_x64(False):
-            mx = f32(mjx.put_model(m))
-            d0 = f32(mjx.make_data(mx))
             q, v = (jnp.asarray(np.atleast_2d(a), jnp.float32) for a in (qpos0, qvel0))
             clock0 = f32(controller.start_clock(jnp, 3))
             self.state = (jax.vmap(lambda a, b: d0.replace(qpos=a, qvel=b))(q, v),
                           jax.tree.map(lambda a: jnp.broadcast_to(a, (q.shape[0], *a.shape)), clock0), q[:, :NQ_OBJECT])
         self.sensed = [[] for _ in range(q.shape[0])]
         self._last_c = None
-
-        def one(d, clock, y_start, ref, j0):
-            n = ref.normal
-
-            def control_tick(carry, j):
-                d, clock = carry
-                d, clock, fs, read = mjx_engine.tick(mx, m, scene, playback, ref, d, clock, j, y_start, latch == "sensor")
-
-                def physics(carry, i):
-                    d, clock = carry
-                    d = mjx.step(mx, mjx_engine.with_friction(scene, d))
-                    after = mjx.kinematics(mx, d)
-                    c, fn = after.site_xpos[site] + r * n, mjx_normal_force(d, n)
-                    if latch == "force":
-                        clock = f32(controller.latch(jnp, playback, ref, clock, ((j * per) + i + 1) * dt, c, fn, dt))
-                    return (d, clock), (d.qpos[:NQ_OBJECT], d.qvel[:NQ_OBJECT], c, fn)
-
-                (d, clock), rows = jax.lax.scan(physics, (d, clock), jnp.arange(per))
-                return (d, clock), (rows, fs, read)
-
-            (d, clock), (rows, fs, read) = jax.lax.scan(control_tick, (d, clock), j0 + jnp.arange(count))
-            return d, clock, tuple(a.reshape(-1, *a.shape[2:]) for a in rows), fs, read
-
-        self._seg = jax.jit(jax.vmap(one, in_axes=(0, 0, 0, 0, None)))
-        self._per, self._dt = per, dt
+        self._per, self._dt = per, scene.timestep
 
     @property
     def latched(self):

@@ -11,6 +11,8 @@ contact force from the constraint solution).
 """
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -77,6 +79,31 @@ class CStepper:
         return Trace(*out)
 
 
+@functools.lru_cache(maxsize=8)
+def _segment(scene, segment, playback):
+    """(the jitted, vmapped scan of `segment` physics steps, the initial MJX data) of a scene and playback: built
+    once per process, so that every MjxStepper of them shares its compilations (one per batch shape)."""
+    nu, r, me, dt = scene.dim, scene.tip_radius, scene.ee_mass, scene.timestep
+    with jax.enable_x64(False):
+        mx = f32(mjx.put_model(engines.model(scene)))
+        d0 = f32(mjx.make_data(mx))
+
+    def one(d, clock, ref, k0):
+        def step(carry, k):
+            d, clock = carry
+            row = controller.row_at(jnp, ref, clock, k * dt, dt, coast=playback == "touch")
+            u = control(jnp, row, d.qpos[nu:] + r * ref.normal, d.qvel[nu:], clock.latched, me)
+            d, fn = physics_step(mx, d, u, scene, ref.normal)
+            c = d.qpos[nu:] + r * ref.normal
+            clock = f32(controller.latch(jnp, playback, ref, clock, (k + 1) * dt, c, fn, dt))
+            return (d, clock), (d.qpos[:nu], d.qvel[:nu], c, d.qvel[nu:], fn)
+
+        (d, clock), rows = jax.lax.scan(step, (d, clock), k0 + jnp.arange(segment))
+        return d, clock, rows
+
+    return jax.jit(jax.vmap(one, in_axes=(0, 0, 0, None))), d0
+
+
 class MjxStepper:
     """The same in MJX: one jitted scan of a fixed segment length, called repeatedly (one compilation)."""
 
@@ -84,29 +111,12 @@ class MjxStepper:
         """qpos0 (B, nq), qvel0 (B, nv): the batch's initial states; segment: physics steps per compiled scan."""
         check_playback(playback, latch)
         self.scene, self.segment, self.k = scene, int(segment), 0
-        nu, r, me, dt = scene.dim, scene.tip_radius, scene.ee_mass, scene.timestep
+        self._seg, d0 = _segment(scene, self.segment, playback)
         with jax.enable_x64(False):
-            mx = f32(mjx.put_model(scene.model()))
-            d0 = f32(mjx.make_data(mx))
             q, v = jnp.asarray(np.atleast_2d(qpos0), jnp.float32), jnp.asarray(np.atleast_2d(qvel0), jnp.float32)
-            clock0 = f32(controller.start_clock(jnp, nu))
+            clock0 = f32(controller.start_clock(jnp, scene.dim))
             self.state = (jax.vmap(lambda a, b: d0.replace(qpos=a, qvel=b))(q, v),
                           jax.tree.map(lambda a: jnp.broadcast_to(a, (q.shape[0], *a.shape)), clock0))
-
-        def one(d, clock, ref, k0):
-            def step(carry, k):
-                d, clock = carry
-                row = controller.row_at(jnp, ref, clock, k * dt, dt, coast=playback == "touch")
-                u = control(jnp, row, d.qpos[nu:] + r * ref.normal, d.qvel[nu:], clock.latched, me)
-                d, fn = physics_step(mx, d, u, scene, ref.normal)
-                c = d.qpos[nu:] + r * ref.normal
-                clock = f32(controller.latch(jnp, playback, ref, clock, (k + 1) * dt, c, fn, dt))
-                return (d, clock), (d.qpos[:nu], d.qvel[:nu], c, d.qvel[nu:], fn)
-
-            (d, clock), rows = jax.lax.scan(step, (d, clock), k0 + jnp.arange(self.segment))
-            return d, clock, rows
-
-        self._seg = jax.jit(jax.vmap(one, in_axes=(0, 0, 0, None)))
 
     @property
     def latched(self):
