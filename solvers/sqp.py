@@ -2,12 +2,14 @@
 
 Each iteration: sparse derivatives from JAX; P = exact Lagrangian Hessian + δI (inertia
 control); a QP for the step; an l1-merit backtracking line search with a second-order
-correction against the Maratos effect; multipliers from the polished QP.  When the QP is
+correction against the Maratos effect and a watchdog against creeping steps
+(solvers.line_search); multipliers from the polished QP.  When the QP is
 infeasible the step comes from the elastic QP (slacks penalised by the merit weight ν); a
 point where the elastic steps no longer reduce the violation, whatever ν, and where the
 linearised constraints offer no step that would, is reported "infeasible"; once the steps are
 exact again at a nearly feasible point, ν returns to ten times what the multipliers need.  Where no shift δ
-convexifies the QP while the point is infeasible, a feasibility restoration (solvers.restoration)
+convexifies the QP while the point is infeasible, or where no step decreases the merit for
+stall_iterations iterations at an infeasible point, a feasibility restoration (solvers.restoration)
 minimises the violation alone: "infeasible" at its stationary point, else the SQP restarts from
 the feasible point it reaches.  A trial point where the functions or their derivatives are not finite is
 rejected like one that does not decrease the merit (shorter steps); no NaN leaves the solver.
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from solvers import line_search
 from solvers.active_set import ActiveSetPolish
 from solvers.convexify import DELTA_MAX, DELTA_MIN, Ladder
 from solvers.elastic import ElasticQP
@@ -27,7 +30,8 @@ from solvers.restoration import recover
 
 DEFAULTS = dict(max_iterations=200, feasibility_tol=1e-8, stationarity_tol=1e-6,
                 complementarity_tol=1e-6, armijo=1e-4, max_backtracks=12, nu_max=1e8, nu_reset_viol=1e-6,
-                stall_iterations=6, max_restorations=3, qp_eps=1e-3, qp_polish=False, verbose=False, damped_retry=True, convex_retry=True, row_labels=None)
+                stall_iterations=6, max_restorations=3, qp_eps=1e-3, qp_polish=False, verbose=False, damped_retry=True, convex_retry=True,
+                watchdog=True, row_labels=None)
 
 
 class SQP:
@@ -57,6 +61,7 @@ class SQP:
             self.convex = Ladder()
             self.polish = ActiveSetPolish(nlp.h.rows, nlp.h.cols, self.qp.A, n, me + mi + nb, me)
         self._diag = np.flatnonzero(nlp.h.rows == nlp.h.cols)
+        self.watch = line_search.Watchdog()
         self._unscale = (nlp.eq_scale_np, nlp.in_scale_np)
 
     # --- measures -------------------------------------------------------------------------
@@ -102,6 +107,7 @@ class SQP:
         differ from OSQP's (the caller may solve again without: jaxto's Planner does when it fails).
         This solve's own sets are kept as st["first_working"]."""
         n, me, mi, nb = self.sizes
+        self.watch.reset()
         z = np.clip(np.asarray(x0, float) / self._s, self.lo, self.hi)
         st = dict(z=z, le=np.zeros(me), li=np.zeros(mi), lb=np.zeros(nb), nu=1.0, it=0,
                   status=None, stall=0, polished=False, best=np.inf, d=None, qp_y=None, qp_x=None,
@@ -222,6 +228,8 @@ class SQP:
 
     def step(self, st):
         n, me, mi, nb = self.sizes
+        if self.watch.active and self.watch.check(self, st) == "back":
+            return self._take(st, *self.watch.back(st), False)       # the cut step from the saved point
         d, z = st["d"], st["z"]
         a_data = np.concatenate([d["je"], d["ji"], np.ones(nb)])
         l, u = self.linearised(d, z)
@@ -230,6 +238,11 @@ class SQP:
             st["status"], st["reason"] = "failed", "the elastic QP failed"
             return st
         found = self._line_search(st, d, sol, l, u, a_data, elastic)
+        if self.o["watchdog"] and st["polished"] and not elastic and (found is None or found[1] < 1.0):
+            if self.watch.active:                # the watchdog's full steps
+                found = (np.clip(z + sol.x, self.lo, self.hi), 1.0)
+            elif found is not None and found[1] < line_search.SHORT:
+                found = self.watch.start(self, st, d, found, sol)
         floor = 1e-2
         while self.o["damped_retry"] and found is None and st["polished"] and st["working"] is not None and floor <= 1e2:
             # damp the exact step (Levenberg-Marquardt on the working set) before giving it up
@@ -246,9 +259,20 @@ class SQP:
                 st["status"], st["reason"] = "failed", "the elastic QP failed"
                 return st
             found = self._line_search(st, d, sol, l, u, a_data, elastic)
+        st["stuck"] = st.get("stuck", 0) + 1 if found is None else 0
         if found is None:                        # no decrease: take the shortest step tried
             t = 0.5 ** self.o["max_backtracks"]
             found = (np.clip(z + t * sol.x, self.lo, self.hi), t)
+        st = self._take(st, found, sol, elastic)
+        if st["stuck"] >= self.o["stall_iterations"] and st["status"] is None and st["viol"] > self.o["feasibility_tol"]:
+            # no step decreases the merit at an infeasible point: the restoration minimises the violation alone
+            st["stuck"] = 0
+            self.watch.reset()
+            recover(self, st)
+        return st
+
+    def _take(self, st, found, sol, elastic):
+        """Move to the step's accepted point found ((z, t[, derivatives])) and watch for infeasibility."""
         viol_before = st["viol"]
         if not self._accept(st, found, sol):
             st["status"], st["reason"] = "failed", "no finite point along the step"
@@ -286,66 +310,8 @@ class SQP:
         return False
 
     def _line_search(self, st, d, sol, l, u, a_data, elastic):
-        """(accepted z, step fraction t) by l1-merit backtracking with a second-order correction; None if none."""
-        me, mi = self.sizes[1], self.sizes[2]
-        z, dz, y = st["z"], sol.x, sol.y
-        c1 = self.l1(d["ce"], d["ci"])
-        gd = float(d["g"] @ dz)
-        ymax = np.max(np.abs(y[: me + mi]), initial=0.0)
-        need = 1.5 * ymax + 1e-3
-        if not elastic and st["viol"] <= self.o["nu_reset_viol"] and st["nu"] > 1e3 * need:
-            # the elastic phase is over and the point nearly feasible: a weight grown there for the
-            # violation (up to ν_max) would now cut every step to the merit's curvature of ν·|c|
-            # (halting steps of 1e-3); back to ten times what the multipliers need
-            st["nu"] = 10.0 * need
-        nu = max(st["nu"], need)
-        st["nu"] = nu = min(self.o["nu_max"], nu)
-        phi0 = float(d["f"]) + nu * c1
-        dphi = gd - nu * c1
-        if elastic:
-            dphi = min(dphi, 0.0)
-        trial = np.clip(z + dz, self.lo, self.hi)
-        # the full step's derivatives (with the QP's multipliers): the next iterate's, if it is accepted
-        known = self._derivatives(trial, y[:me], np.maximum(y[me:me + mi], 0.0))
-        if known is None:
-            phi_t, ce_t, ci_t = np.inf, None, None
-        else:
-            ce_t, ci_t = known["ce"], known["ci"]
-            phi_t = float(known["f"]) + nu * self.l1(ce_t, ci_t)
-        if np.isfinite(phi_t) and (phi_t <= phi0 + self.o["armijo"] * dphi or abs(dphi) <= 1e-14 * (1 + abs(phi0))):
-            return trial, 1.0, known
-        if known is None:
-            phi_t, ce_t, ci_t = self._merit(trial, nu)     # a derivative, not a value, may be what is not finite
-        if not elastic:
-            soc = self._second_order(st, d, sol, l, u, a_data, ce_t, ci_t, phi0, dphi)
-            if soc is not None:
-                return soc, 1.0
-        t = 1.0
-        for _ in range(self.o["max_backtracks"]):
-            t *= 0.5
-            trial = np.clip(z + t * dz, self.lo, self.hi)
-            if self._merit(trial, nu)[0] <= phi0 + self.o["armijo"] * t * dphi:
-                return trial, t
-        return None
-
-    def _second_order(self, st, d, sol, l, u, a_data, ce_t, ci_t, phi0, dphi):
-        """Correct the step for the curvature of the constraints; None if that fails."""
-        n, me, mi, nb = self.sizes
-        lin = self._linear_part(d, sol.x)
-        shift = np.concatenate([ce_t - d["ce"] - lin[:me], ci_t - d["ci"] - lin[me:me + mi], np.zeros(nb)])
-        if st.get("working") is not None:
-            # on the step's own working set only: one that needs other rows rarely gave an accepted
-            # correction (envelope: 2 of 45), at 2 ms a try on the friction planner's first plans
-            soc = self.polish(d["h"], d["g"], a_data, l - shift, u - shift, st["working"], max_rounds=1)
-            x = None if soc is None else soc[0]
-        else:
-            soc = self.qp.solve(d["g"], l - shift, u - shift, x0=sol.x, y0=sol.y, accurate=True)
-            x = soc.x if soc.status in ("solved", "inaccurate") else None
-        if x is None:
-            return None
-        trial2 = np.clip(st["z"] + x, self.lo, self.hi)
-        phi2, _, _ = self._merit(trial2, st["nu"])
-        return trial2 if phi2 <= phi0 + self.o["armijo"] * dphi else None
+        """(accepted z, step fraction t[, the full step's derivatives]) by the merit line search; None if none."""
+        return line_search.search(self, st, d, sol, l, u, a_data, elastic)
 
     def _linear_part(self, d, dz):
         me, mi = self.sizes[1], self.sizes[2]
@@ -393,8 +359,13 @@ class SQP:
             try:
                 st = self.step(st)
             except FloatingPointError as e:     # no shift gives the QP the wanted inertia
+                self.watch.reset()
                 if st["viol"] > self.o["feasibility_tol"]:
                     recover(self, st)
                 else:
                     st["status"], st["reason"] = "failed", str(e)
+        if self.watch.active and st["status"] == "max_iterations":
+            # out of iterations along the watchdog's full steps: report the saved point, the lower merit
+            self.watch.back(st)
+            st["status"] = "max_iterations"
         return st

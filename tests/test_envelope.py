@@ -126,3 +126,61 @@ def test_a_task_whose_first_solve_fails_converges_to_ipopts_optimum(planners, ki
     ref = rows[-1]["ipopt_objective"]
     assert plan.status == "converged", plan.info
     assert abs(plan.objective - ref) <= AGREE * max(1.0, abs(ref))
+
+
+# tasks of `python scripts/envelope.py --full` (seed 0) that once ended at the iteration cap, with IPOPT's
+# outcome from its default guess: light or slow halt_push tasks (f_d near M a_max in the first three),
+# whose exact steps the l1 merit cut to 1/128 for hundreds of iterations, and a heavy one that IPOPT finds
+# infeasible, where no step decreased the merit at a violation of 1.2e-5
+HARD = {
+    149: dict(mass=6.584087740270398, speed=0.3716163825539581, length=0.8780996074647232, f_d=33.00541859741921,
+              a_max=4.88103658165743, lo=0.1580398023338142, c0=0.7042011254425754, y_goal=0.1248298112100947,
+              ipopt_objective=-9.19069960587879),
+    188: dict(mass=5.818190261704394, speed=0.35437490437515773, length=0.6476301027191852, f_d=32.55390752171655,
+              a_max=4.552132670299487, lo=0.31098274579667673, c0=0.46203685036274456, y_goal=0.27185495653129477,
+              ipopt_objective=-6.345687529926646),
+    241: dict(mass=5.16650101702679, speed=0.4079673627149011, length=1.0451336389580188, f_d=33.40160340444612,
+              a_max=5.406861145954364, lo=0.32513576727600557, c0=0.6057156135048571, y_goal=0.3691608555488286,
+              ipopt_objective=-17.081965556806924),
+    370: dict(mass=12.008400047648703, speed=0.27571681875989495, length=0.9911001319923647, f_d=33.80581034031224,
+              a_max=12.73282826826382, lo=0.277502780224169, c0=0.5413373232313412, y_goal=0.32381554304663573,
+              ipopt_objective=-19.40620836128793),
+}
+INFEASIBLE_213 = dict(mass=29.840130906311764, speed=0.8308630865587275, length=0.7698133936614469,
+                      f_d=31.627513706213957, a_max=7.716632954470025, lo=0.20989415364339167,
+                      c0=0.7919965328242846, y_goal=0.19240136757031998)
+
+
+def _planner_for(halt_push, row, options=None):
+    """A planner built for the task alone (its own scaling, no hot start), and the task."""
+    params = task_params(halt_push[1], row)
+    return Planner(halt_push[0].structure, params, options), params
+
+
+@pytest.mark.parametrize("task", sorted(HARD))
+def test_a_light_or_slow_halt_push_task_converges_to_ipopts_optimum(halt_push, task):
+    row = HARD[task]
+    planner, params = _planner_for(halt_push, row)
+    plan = planner.solve(params)
+    assert plan.status == "converged", plan.info
+    assert abs(plan.objective - row["ipopt_objective"]) <= AGREE * abs(row["ipopt_objective"])
+
+
+@pytest.mark.parametrize("task", [149, 188])
+def test_the_watchdog_is_what_takes_the_light_tasks_to_the_optimum(halt_push, task):
+    """Without the watchdog the merit cuts the steps short and 100 iterations from each guess do not reach it."""
+    row = HARD[task]
+    plans = {on: _planner_for(halt_push, row, {"watchdog": on, "max_iterations": 100}) for on in (True, False)}
+    plans = {on: planner.solve(params) for on, (planner, params) in plans.items()}
+    assert plans[True].status == "converged" and plans[False].status == "max_iterations"
+    assert plans[True].objective < plans[False].objective
+
+
+def test_a_heavy_task_ipopt_finds_infeasible_ends_infeasible_without_the_cap(halt_push):
+    """No step decreases the merit near feasibility (1.2e-5): the restoration certifies a stationary point of the violation."""
+    planner, params = _planner_for(halt_push, INFEASIBLE_213)
+    plan = planner.solve(params)
+    assert plan.status == "infeasible", plan.info
+    assert plan.iterations < 100
+    labels = planner.options["row_labels"]
+    assert plan.info["blocking"] in set(labels["eq"]) | set(labels["ineq"])
