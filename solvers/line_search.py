@@ -17,6 +17,8 @@ steps return to the valley within a step or two.
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 SHORT = 1.0 / 16          # an exact step cut below this fraction starts the watchdog
@@ -24,9 +26,17 @@ WATCH = 3                 # full steps after the first before the watchdog gives
 SOC_ROUNDS = 4            # second-order corrections of one step at most
 
 
-def search(sqp, st, d, sol, l, u, a_data, elastic):
-    """(accepted z, step fraction t) by l1-merit backtracking with a second-order correction; None if
-    none.  The full step's derivatives (with the QP's multipliers) come along as a third item."""
+class Search(NamedTuple):
+    """A line search's outcome, and what the watchdog takes from it."""
+    found: tuple | None   # (z, t[, derivatives]): the accepted point; None where no t decreases the merit
+    full: tuple           # (z, 1.0, the derivatives there with the QP's multipliers, or None): the full step
+    phi0: float           # the merit at the start, at the search's ν
+    dphi: float           # its predicted change along the whole step
+
+
+def search(sqp, st, d, sol, l, u, a_data, elastic) -> Search:
+    """The accepted point (z, step fraction t) by l1-merit backtracking with a second-order correction
+    (the full step's derivatives, with the QP's multipliers, as a third item where t = 1)."""
     me, mi = sqp.sizes[1], sqp.sizes[2]
     z, dz, y = st["z"], sol.x, sol.y
     c1 = sqp.l1(d["ce"], d["ci"])
@@ -52,21 +62,22 @@ def search(sqp, st, d, sol, l, u, a_data, elastic):
     else:
         ce_t, ci_t = known["ce"], known["ci"]
         phi_t = float(known["f"]) + nu * sqp.l1(ce_t, ci_t)
+    full = (trial, 1.0, known)
     if np.isfinite(phi_t) and (phi_t <= phi0 + sqp.o["armijo"] * dphi or abs(dphi) <= 1e-14 * (1 + abs(phi0))):
-        return trial, 1.0, known
+        return Search(full, full, phi0, dphi)
     if known is None:
         phi_t, ce_t, ci_t = sqp._merit(trial, nu)     # a derivative, not a value, may be what is not finite
     if not elastic:
         soc = _second_order(sqp, st, d, sol, l, u, a_data, ce_t, ci_t, phi0, dphi)
         if soc is not None:
-            return soc, 1.0
+            return Search((soc, 1.0), full, phi0, dphi)
     t = 1.0
     for _ in range(sqp.o["max_backtracks"]):
         t *= 0.5
-        trial = np.clip(z + t * dz, sqp.lo, sqp.hi)
-        if sqp._merit(trial, nu)[0] <= phi0 + sqp.o["armijo"] * t * dphi:
-            return trial, t
-    return None
+        cut = np.clip(z + t * dz, sqp.lo, sqp.hi)
+        if sqp._merit(cut, nu)[0] <= phi0 + sqp.o["armijo"] * t * dphi:
+            return Search((cut, t), full, phi0, dphi)
+    return Search(None, full, phi0, dphi)
 
 
 def _second_order(sqp, st, d, sol, l, u, a_data, ce_t, ci_t, phi0, dphi):
@@ -112,12 +123,12 @@ class Watchdog:
     def active(self):
         return self.saved is not None
 
-    def start(self, sqp, st, d, found, sol):
-        """Save the point and its cut step; returns the full step to take instead."""
-        nu, c1 = st["nu"], sqp.l1(d["ce"], d["ci"])
-        self.saved = dict(state=dict(st), nu=nu, phi0=float(d["f"]) + nu * c1,
-                          dphi=float(d["g"] @ sol.x) - nu * c1, left=WATCH, found=found, sol=sol)
-        return np.clip(st["z"] + sol.x, sqp.lo, sqp.hi), 1.0
+    def start(self, st, search: Search, sol):
+        """Save the point, its merit and its cut step (search.found, of the QP solution sol); returns the
+        full step to take instead."""
+        self.saved = dict(state=dict(st), nu=st["nu"], phi0=search.phi0, dphi=search.dphi, left=WATCH,
+                          found=search.found, sol=sol)
+        return search.full
 
     def check(self, sqp, st):
         """At a point the watchdog's full steps led to: "kept" (Armijo's condition against the saved

@@ -110,7 +110,7 @@ class SQP:
         self.watch.reset()
         z = np.clip(np.asarray(x0, float) / self._s, self.lo, self.hi)
         st = dict(z=z, le=np.zeros(me), li=np.zeros(mi), lb=np.zeros(nb), nu=1.0, it=0,
-                  status=None, stall=0, polished=False, best=np.inf, d=None, qp_y=None, qp_x=None,
+                  status=None, stall=0, stuck=0, polished=False, best=np.inf, d=None, qp_y=None, qp_x=None,
                   working=None, first_working={"exact": None, "convex": None})
 
         def rows(pair):
@@ -237,12 +237,13 @@ class SQP:
         if sol is None:
             st["status"], st["reason"] = "failed", "the elastic QP failed"
             return st
-        found = self._line_search(st, d, sol, l, u, a_data, elastic)
+        searched = self._line_search(st, d, sol, l, u, a_data, elastic)
+        found = searched.found
         if self.o["watchdog"] and st["polished"] and not elastic and (found is None or found[1] < 1.0):
             if self.watch.active:                # the watchdog's full steps
-                found = (np.clip(z + sol.x, self.lo, self.hi), 1.0)
+                found = searched.full
             elif found is not None and found[1] < line_search.SHORT:
-                found = self.watch.start(self, st, d, found, sol)
+                found = self.watch.start(st, searched, sol)
         floor = 1e-2
         while self.o["damped_retry"] and found is None and st["polished"] and st["working"] is not None and floor <= 1e2:
             # damp the exact step (Levenberg-Marquardt on the working set) before giving it up
@@ -250,7 +251,7 @@ class SQP:
             if exact is None:
                 break
             sol = QPSolution(exact[0], exact[1], "solved", True, 0)
-            found = self._line_search(st, d, sol, l, u, a_data, elastic)
+            found = self._line_search(st, d, sol, l, u, a_data, elastic).found
             floor *= 10.0
         if self.o["convex_retry"] and found is None and st["polished"]:
             # the exact-Hessian step is no descent direction here: take the convexified QP's step
@@ -258,8 +259,8 @@ class SQP:
             if sol is None:
                 st["status"], st["reason"] = "failed", "the elastic QP failed"
                 return st
-            found = self._line_search(st, d, sol, l, u, a_data, elastic)
-        st["stuck"] = st.get("stuck", 0) + 1 if found is None else 0
+            found = self._line_search(st, d, sol, l, u, a_data, elastic).found
+        st["stuck"] = st["stuck"] + 1 if found is None else 0
         if found is None:                        # no decrease: take the shortest step tried
             t = 0.5 ** self.o["max_backtracks"]
             found = (np.clip(z + t * sol.x, self.lo, self.hi), t)
@@ -309,8 +310,8 @@ class SQP:
         st.update(old)
         return False
 
-    def _line_search(self, st, d, sol, l, u, a_data, elastic):
-        """(accepted z, step fraction t[, the full step's derivatives]) by the merit line search; None if none."""
+    def _line_search(self, st, d, sol, l, u, a_data, elastic) -> line_search.Search:
+        """The merit line search along the QP's step sol (its .found: the accepted point, or None)."""
         return line_search.search(self, st, d, sol, l, u, a_data, elastic)
 
     def _linear_part(self, d, dz):
